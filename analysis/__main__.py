@@ -1,0 +1,7 @@
+"""``python -m analysis``: the ``halfcar`` command line."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

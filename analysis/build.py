@@ -1,0 +1,191 @@
+"""Compile C sources into a cffi extension module, cached by content hash.
+
+The module name is ``_<stem>_<hash>``, where the hash covers every source
+file, the cffi declarations, the compiler flags and the Python/cffi ABI, so a
+change to any of them builds a new module and an unchanged set loads the
+cached one. The cache lives in ``$HALFCAR_CACHE_DIR`` (default
+``$XDG_CACHE_HOME/halfcar`` or ``~/.cache/halfcar``).
+
+Concurrency (the scheme of FFCx's JIT): a builder takes an exclusive lock on
+``<name>.lock``, compiles in a private temporary directory, moves the finished
+shared object into place with an atomic rename and only then writes the
+``<name>.ready`` marker. Another process that wants the same module waits for
+the lock and then finds the marker; a process that crashes mid-build leaves
+no marker and its lock dies with it. A failed build writes ``<name>.failed``
+with the compiler's output for the next reader.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.machinery
+import importlib.util
+import io
+import json
+import os
+import platform
+import shutil
+import sys
+import sysconfig
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import cffi
+
+#: Flags for every build. -fno-math-errno lets sqrt inline; no -ffast-math:
+#: the integrators rely on IEEE semantics (isfinite, exact rounding order).
+COMPILE_ARGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-fPIC")
+
+INSTALL_HINT = (
+    "install a C compiler and the Python headers: Debian/Ubuntu `apt-get install gcc python3-dev`, "
+    "Fedora `dnf install gcc python3-devel`, macOS `xcode-select --install`; or set CC to the compiler"
+)
+
+
+class CompilerNotFoundError(RuntimeError):
+    """No working C compiler: the generated model cannot be compiled."""
+
+
+class BuildError(RuntimeError):
+    """The C compiler ran but the build failed."""
+
+
+@dataclass(frozen=True)
+class BuiltModule:
+    module: ModuleType
+    name: str
+    path: Path
+    compiled: bool
+    seconds: float
+
+    @property
+    def ffi(self) -> cffi.FFI:
+        return self.module.ffi  # type: ignore[no-any-return]
+
+    @property
+    def lib(self) -> object:
+        return self.module.lib
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("HALFCAR_CACHE_DIR")
+    if root:
+        return Path(root)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "halfcar"
+
+
+def compiler_command() -> str:
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    return cc.split()[0]
+
+
+def check_compiler() -> str:
+    """Path of the C compiler, or :class:`CompilerNotFoundError` saying what to install."""
+    cc = compiler_command()
+    found = shutil.which(cc)
+    if found is None:
+        raise CompilerNotFoundError(f"no C compiler found (looked for {cc!r} on PATH): {INSTALL_HINT}")
+    return found
+
+
+def module_key(files: dict[str, str], main: str, cdef: str, flags: tuple[str, ...]) -> str:
+    h = hashlib.sha256()
+    payload = {
+        "files": sorted(files.items()),
+        "main": main,
+        "cdef": cdef,
+        "flags": list(flags),
+        "cc": os.environ.get("CC", ""),
+        "python": sys.implementation.cache_tag,
+        "abi": sysconfig.get_config_var("EXT_SUFFIX"),
+        "machine": platform.machine(),
+        "cffi": cffi.__version__,
+    }
+    h.update(json.dumps(payload, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+@contextlib.contextmanager
+def exclusive_lock(path: Path) -> Iterator[None]:
+    """Inter-process exclusive lock (POSIX ``flock``; a no-op where unavailable)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as handle:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - Windows
+            yield
+            return
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+def _load(name: str, path: Path) -> ModuleType:
+    if name in sys.modules:
+        return sys.modules[name]
+    loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+    spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    assert spec is not None
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    sys.modules[name] = module
+    return module
+
+
+def build(
+    stem: str,
+    files: dict[str, str],
+    main: str,
+    cdef: str,
+    *,
+    flags: tuple[str, ...] = COMPILE_ARGS,
+    directory: Path | None = None,
+) -> BuiltModule:
+    """Build (or load from the cache) the extension for ``main`` with ``files`` on its include path."""
+    key = module_key(files, main, cdef, flags)
+    name = f"_{stem}_{key[:16]}"
+    root = directory or cache_dir()
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    target = root / (name + suffix)
+    ready = root / (name + ".ready")
+    start = time.perf_counter()
+    if ready.exists() and target.exists():
+        return BuiltModule(_load(name, target), name, target, False, time.perf_counter() - start)
+    with exclusive_lock(root / (name + ".lock")):
+        if ready.exists() and target.exists():
+            return BuiltModule(_load(name, target), name, target, False, time.perf_counter() - start)
+        check_compiler()
+        work = Path(tempfile.mkdtemp(prefix=name + ".", dir=root))
+        try:
+            source_dir = work / "src"
+            source_dir.mkdir()
+            for filename, text in files.items():
+                (source_dir / filename).write_text(text)
+            ffi = cffi.FFI()
+            ffi.cdef(cdef)
+            ffi.set_source(name, main, include_dirs=[str(source_dir)], extra_compile_args=list(flags))
+            log = io.StringIO()
+            try:
+                with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+                    built = Path(ffi.compile(tmpdir=str(work), verbose=False))
+            except Exception as exc:  # cffi raises VerificationError / distutils errors
+                text = f"{type(exc).__name__}: {exc}\n{log.getvalue()}"
+                (root / (name + ".failed")).write_text(text)
+                if shutil.which(compiler_command()) is None:
+                    raise CompilerNotFoundError(f"the C compiler disappeared: {INSTALL_HINT}") from exc
+                hint = " (Python.h missing: " + INSTALL_HINT + ")" if "Python.h" in text else ""
+                raise BuildError(f"building {name} failed{hint}:\n{text[-4000:]}") from exc
+            os.replace(built, target)
+            ready.write_text(json.dumps({"key": key, "flags": list(flags), "seconds": time.perf_counter() - start}))
+            (root / (name + ".failed")).unlink(missing_ok=True)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+    return BuiltModule(_load(name, target), name, target, True, time.perf_counter() - start)

@@ -1,0 +1,103 @@
+"""SymPy functions for the model's non-smooth force laws.
+
+Two functions carry the power-law spring of eq. (1) through the derivation:
+
+``spow(D, n)``
+    The signed power ``sgn(D) |D|**n``: the spring force per unit stiffness.
+    Its derivative is ``n |D|**(n - 1)``, finite everywhere for ``n >= 1``
+    (for ``n < 1`` it is infinite at ``D = 0``; parameter validation rejects it).
+
+``spring_energy(D, n)``
+    The potential ``|D|**(n + 1) / (n + 1)`` whose derivative is ``spow(D, n)``.
+    Springs enter the Lagrangian through it, so Euler-Lagrange produces the
+    spring forces by differentiation rather than by hand.
+
+Writing ``sgn(D) |D|**n`` with SymPy's ``sign`` and ``Abs`` directly would make
+the Jacobian contain ``DiracDelta(D)`` terms (the derivative of ``sign``) that
+are zero almost everywhere but cannot be printed as C. These functions state
+the derivative that is meant. ``rewrite(sp.sign)`` gives the textbook form used
+to compare with the paper's printed equations.
+
+For code generation :func:`expand_signed_powers` turns ``spow(D, n)`` into
+``D * |D|**(n - 1)``, the same value, so that the force and its derivative
+share the one expensive power ``|D|**(n - 1)`` after common-subexpression
+elimination.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.core.function import ArgumentIndexError
+
+
+class spow(sp.Function):
+    """Signed power ``sgn(D) * |D|**n`` (eq. (1) per unit stiffness)."""
+
+    nargs = 2
+
+    @classmethod
+    def eval(cls, d: sp.Expr, n: sp.Expr) -> sp.Expr | None:
+        if d.is_zero:
+            return sp.S.Zero
+        if n == 1:
+            return d
+        if n.is_Integer and n.is_odd and n > 0:
+            return d**n
+        if d.is_nonnegative:
+            return d**n
+        if d.is_nonpositive:
+            return -((-d) ** n)
+        return None
+
+    def fdiff(self, argindex: int = 1) -> sp.Expr:
+        d, n = self.args
+        if argindex == 1:
+            return n * sp.Abs(d) ** (n - 1)
+        raise ArgumentIndexError(self, argindex)
+
+    def _eval_rewrite_as_sign(self, d: sp.Expr, n: sp.Expr, **kwargs: object) -> sp.Expr:
+        return sp.sign(d) * sp.Abs(d) ** n
+
+    def _eval_is_real(self) -> bool | None:
+        return self.args[0].is_real
+
+    def _latex(self, printer: sp.printing.latex.LatexPrinter) -> str:
+        d, n = (printer._print(a) for a in self.args)
+        return rf"\operatorname{{sgn}}\left({d}\right)\left|{d}\right|^{{{n}}}"
+
+
+class spring_energy(sp.Function):
+    """Potential of the power-law spring, ``|D|**(n+1) / (n+1)``."""
+
+    nargs = 2
+
+    @classmethod
+    def eval(cls, d: sp.Expr, n: sp.Expr) -> sp.Expr | None:
+        if d.is_zero:
+            return sp.S.Zero
+        return None
+
+    def fdiff(self, argindex: int = 1) -> sp.Expr:
+        d, n = self.args
+        if argindex == 1:
+            return spow(d, n)
+        raise ArgumentIndexError(self, argindex)
+
+    def _eval_rewrite_as_Abs(self, d: sp.Expr, n: sp.Expr, **kwargs: object) -> sp.Expr:
+        return sp.Abs(d) ** (n + 1) / (n + 1)
+
+    def _latex(self, printer: sp.printing.latex.LatexPrinter) -> str:
+        d, n = (printer._print(a) for a in self.args)
+        return rf"\frac{{\left|{d}\right|^{{{n} + 1}}}}{{{n} + 1}}"
+
+
+def to_sign_abs(expr: sp.Expr) -> sp.Expr:
+    """Replace :class:`spow` and :class:`spring_energy` by ``sign``/``Abs`` forms."""
+    return expr.replace(spow, lambda d, n: sp.sign(d) * sp.Abs(d) ** n).replace(
+        spring_energy, lambda d, n: sp.Abs(d) ** (n + 1) / (n + 1)
+    )
+
+
+def expand_signed_powers(expr: sp.Expr) -> sp.Expr:
+    """Rewrite ``spow(D, n)`` as ``D * |D|**(n - 1)`` (equal for every real D)."""
+    return expr.replace(spow, lambda d, n: d * sp.Abs(d) ** (n - 1))

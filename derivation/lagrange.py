@@ -1,0 +1,155 @@
+"""Euler-Lagrange equations of a :class:`~derivation.spec.ModelSpec`.
+
+The Lagrangian is ``L = T - V`` with
+
+* ``T``: kinetic energy of the point masses (``m v**2 / 2`` of their height)
+  and of the pitching bodies (``m x'**2 / 2 + J theta'**2 / 2``);
+* ``V``: gravity ``m g h`` and the spring potentials
+  ``k l**2 E((e - Delta)/l, n)`` with ``E`` the :class:`spring_energy`,
+  ``e`` the elongation and ``l`` the length unit of eq. (1) (1/100 for the
+  paper's cm reading, 1 for SI), so that ``dV/dD = k l sgn(D/l)|D/l|**n``.
+
+Dampers and external forces do not derive from a potential: they enter as
+generalized forces from virtual power, ``Q_i = F * d(v)/d(q_i')`` for a force
+``F`` acting along a velocity ``v``. A damper's tension ``c(v) v`` acts against
+the elongation rate ``v = d(upper - lower)/dt``.
+
+``d/dt (dL/dq_i') - dL/dq_i = Q_i`` is linear in the accelerations,
+``M(q) q'' = F(t, q, q')``; solving it gives the first-order system over the
+state ``(q, q')`` in the order coordinates-then-velocities.
+
+Coordinates are plain real symbols; time derivatives follow the chain rule
+(:func:`time_derivative`), which keeps every expression free of
+``Derivative`` objects and ready for printing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .functions import spring_energy
+from .spec import AsymmetricDamper, ModelSpec, PitchingBody, PointMass, t
+
+
+@dataclass(frozen=True)
+class EquationsOfMotion:
+    """The derived model. Static deflections are still symbols (like the paper's)."""
+
+    spec: ModelSpec
+    q: list[sp.Symbol]
+    qd: list[sp.Symbol]
+    qdd: list[sp.Symbol]
+    kinetic: sp.Expr
+    potential: sp.Expr
+    generalized_forces: list[sp.Expr]
+    mass_matrix: sp.Matrix
+    #: ``M q'' = forces``: the right-hand sides, in the form of eqs. (7)-(10).
+    forces: list[sp.Expr]
+    #: first-order right-hand side over ``state = q + qd``.
+    rhs: list[sp.Expr]
+
+    @property
+    def state(self) -> list[sp.Symbol]:
+        return self.q + self.qd
+
+    @property
+    def state_names(self) -> list[str]:
+        return [s.name for s in self.state]
+
+
+def velocity_symbol(q: sp.Symbol) -> sp.Symbol:
+    return sp.Symbol(f"{q.name}_dot", real=True)
+
+
+def acceleration_symbol(q: sp.Symbol) -> sp.Symbol:
+    return sp.Symbol(f"{q.name}_ddot", real=True)
+
+
+def time_derivative(expr: sp.Expr, q: list[sp.Symbol], qd: list[sp.Symbol], qdd: list[sp.Symbol]) -> sp.Expr:
+    """Total time derivative of ``expr(t, q, q')`` along the motion."""
+    expr = sp.sympify(expr)
+    result = sp.diff(expr, t)
+    for qi, qdi, qddi in zip(q, qd, qdd):
+        result += sp.diff(expr, qi) * qdi + sp.diff(expr, qdi) * qddi
+    return result
+
+
+def damper_tension(damper: object, v: sp.Expr) -> sp.Expr:
+    """Tension of a damper at elongation rate ``v`` (eqs. (2)-(4))."""
+    if isinstance(damper, AsymmetricDamper):
+        return sp.Piecewise((damper.c_u, v >= 0), (damper.c_d, True)) * v
+    return damper.c * v  # type: ignore[attr-defined]
+
+
+def spring_deformation(spec: ModelSpec, spring: object) -> sp.Expr:
+    """``D = elongation - Delta`` of eq. (1), in metres."""
+    return spring.elongation - spring.deflection  # type: ignore[attr-defined]
+
+
+def derive(spec: ModelSpec) -> EquationsOfMotion:
+    """Derive the equations of motion of ``spec`` by Euler-Lagrange."""
+    spec.validate()
+    q = spec.coordinate_symbols
+    qd = [velocity_symbol(s) for s in q]
+    qdd = [acceleration_symbol(s) for s in q]
+
+    def ddt(expr: sp.Expr) -> sp.Expr:
+        return time_derivative(expr, q, qd, qdd)
+
+    ell = spec.length_unit
+    kinetic = sp.S.Zero
+    potential = sp.S.Zero
+    for body in spec.bodies:
+        if isinstance(body, PointMass):
+            kinetic += body.mass * ddt(body.height) ** 2 / 2
+            height = body.height
+        elif isinstance(body, PitchingBody):
+            kinetic += body.mass * ddt(body.heave) ** 2 / 2 + body.inertia * ddt(body.pitch) ** 2 / 2
+            height = body.heave
+        else:  # pragma: no cover - the spec only builds the two kinds
+            raise TypeError(body)
+        if spec.gravity is not None:
+            potential += body.mass * spec.gravity * height
+    for spring in spec.springs:
+        d = spring_deformation(spec, spring)
+        potential += spring.k * ell**2 * spring_energy(d / ell, spring.n)
+
+    generalized = [sp.S.Zero] * len(q)
+    for damper in spec.dampers:
+        v = ddt(damper.upper - damper.lower)
+        tension = damper_tension(damper, v)
+        for i, qdi in enumerate(qd):
+            generalized[i] -= tension * sp.diff(v, qdi)
+    for force in spec.forces:
+        v = ddt(force.height)
+        for i, qdi in enumerate(qd):
+            generalized[i] += force.value * sp.diff(v, qdi)
+
+    lagrangian = kinetic - potential
+    residuals = []
+    for i, (qi, qdi) in enumerate(zip(q, qd)):
+        residuals.append(ddt(sp.diff(lagrangian, qdi)) - sp.diff(lagrangian, qi) - generalized[i])
+    mass_matrix = sp.Matrix([[sp.diff(r, a) for a in qdd] for r in residuals])
+    if any(sp.diff(mass_matrix, a) != sp.zeros(*mass_matrix.shape) for a in qdd):  # pragma: no cover
+        raise AssertionError("Euler-Lagrange residuals must be linear in the accelerations")
+    zero_acc = dict.fromkeys(qdd, 0)
+    forces = [-(r - sum((m * a for m, a in zip(mass_matrix.row(i), qdd)), sp.S.Zero)) for i, r in enumerate(residuals)]
+    forces = [sp.expand(f).subs(zero_acc) if f.has(*qdd) else f for f in forces]
+    if mass_matrix.is_diagonal():
+        accelerations = [forces[i] / mass_matrix[i, i] for i in range(len(q))]
+    else:
+        accelerations = list(mass_matrix.LUsolve(sp.Matrix(forces)))
+    return EquationsOfMotion(
+        spec=spec,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        kinetic=kinetic,
+        potential=potential,
+        generalized_forces=generalized,
+        mass_matrix=mass_matrix,
+        forces=forces,
+        rhs=list(qd) + accelerations,
+    )

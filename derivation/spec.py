@@ -1,0 +1,406 @@
+"""A small declarative language for lumped mechanical models.
+
+A :class:`ModelSpec` lists what a modeller would draw: generalized
+coordinates, named parameters (with units, defaults and allowed ranges),
+masses (point masses moving vertically, rigid bodies in heave and pitch),
+gravity, power-law springs (eq. (1) of Zhu & Ishitobi 2004) between two
+attachment points with a static preload, viscous and asymmetric dampers
+(eqs. (2)-(4)), prescribed base excitations with a phase (eqs. (5)-(6)) and
+external forces. Nothing here derives anything: :mod:`derivation.lagrange`
+turns a spec into equations of motion.
+
+Attachment points are given as *heights*: SymPy expressions of the coordinate
+symbols (and of time, for a road). A spring's elongation is
+``upper - lower`` measured from the static equilibrium, so its deformation in
+the sense of eq. (1) is ``D = (upper - lower) - Delta`` where ``Delta`` is the
+static compression (preload deflection). Positive ``D`` is tension.
+
+Example, a forced Duffing oscillator ``x'' + c x' + k x**3 = F cos(w t)``::
+
+    spec = ModelSpec("duffing", title="Forced Duffing oscillator")
+    m = spec.parameter("m", 1.0, "kg", "mass", kind="mass")
+    ...
+    x = spec.coordinate("x", "m", "displacement")
+    spec.point_mass("mass", m, x)
+    spec.spring("cubic spring", k, n, upper=x, lower=0, preload=0)
+
+See ``derivation/models/`` for the three models that ship with the project.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+#: The symbol for time in every spec.
+t = sp.Symbol("t", real=True)
+
+
+class SpecError(ValueError):
+    """A model specification is inconsistent or incomplete."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Allowed range of a parameter: an interval, open or closed at each end."""
+
+    lower: float | None = None
+    lower_inclusive: bool = True
+    upper: float | None = None
+    upper_inclusive: bool = True
+
+    def contains(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        if self.lower is not None:
+            if value < self.lower or (value == self.lower and not self.lower_inclusive):
+                return False
+        if self.upper is not None:
+            if value > self.upper or (value == self.upper and not self.upper_inclusive):
+                return False
+        return True
+
+    def describe(self) -> str:
+        parts = []
+        if self.lower is not None:
+            parts.append(f"{'>=' if self.lower_inclusive else '>'} {self.lower:g}")
+        if self.upper is not None:
+            parts.append(f"{'<=' if self.upper_inclusive else '<'} {self.upper:g}")
+        return "finite and " + " and ".join(parts) if parts else "finite"
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "lower": self.lower,
+            "lower_inclusive": self.lower_inclusive,
+            "upper": self.upper,
+            "upper_inclusive": self.upper_inclusive,
+        }
+
+
+#: Allowed range and SymPy assumptions for each kind of parameter.
+KINDS: dict[str, tuple[Bounds, dict[str, bool]]] = {
+    "mass": (Bounds(0.0, False), {"positive": True}),
+    "inertia": (Bounds(0.0, False), {"positive": True}),
+    "length": (Bounds(0.0, False), {"positive": True}),
+    "stiffness": (Bounds(0.0, False), {"positive": True}),
+    # n < 1 makes d(sgn(D)|D|^n)/dD infinite at D = 0 (DESIGN.md section 2).
+    "exponent": (Bounds(1.0, True), {"positive": True}),
+    "damping": (Bounds(0.0, True), {"nonnegative": True}),
+    # a coefficient that may vanish, e.g. the linear stiffness of Ueda's oscillator
+    "coefficient": (Bounds(0.0, True), {"nonnegative": True}),
+    "amplitude": (Bounds(0.0, True), {"nonnegative": True}),
+    "frequency": (Bounds(0.0, False), {"positive": True}),
+    "angle": (Bounds(), {"real": True}),
+    "acceleration": (Bounds(0.0, True), {"nonnegative": True}),
+    "force": (Bounds(), {"real": True}),
+}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    default: float
+    unit: str
+    description: str
+    kind: str
+    symbol: sp.Symbol
+    bounds: Bounds
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    name: str
+    unit: str
+    description: str
+    symbol: sp.Symbol
+
+
+@dataclass(frozen=True)
+class PointMass:
+    name: str
+    mass: sp.Symbol
+    height: sp.Expr
+
+
+@dataclass(frozen=True)
+class PitchingBody:
+    """Rigid body whose centre of mass heaves by ``heave`` and pitches by ``pitch``."""
+
+    name: str
+    mass: sp.Symbol
+    inertia: sp.Symbol
+    heave: sp.Symbol
+    pitch: sp.Symbol
+
+
+@dataclass(frozen=True)
+class Spring:
+    """Power-law spring ``f = k sgn(D)|D|^n`` between ``upper`` and ``lower``."""
+
+    name: str
+    k: sp.Expr
+    n: sp.Expr
+    upper: sp.Expr
+    lower: sp.Expr
+    deflection: sp.Symbol
+    #: ``"static"`` (solved from the equilibrium) or a fixed value of ``deflection``.
+    preload: str | sp.Expr
+
+    @property
+    def elongation(self) -> sp.Expr:
+        return sp.sympify(self.upper - self.lower)
+
+
+@dataclass(frozen=True)
+class Damper:
+    """Viscous damper, tension ``c v`` with ``v = d(upper - lower)/dt`` (eq. (4))."""
+
+    name: str
+    c: sp.Expr
+    upper: sp.Expr
+    lower: sp.Expr
+
+
+@dataclass(frozen=True)
+class AsymmetricDamper:
+    """Damper with ``c = c_u`` in rebound (``v >= 0``) and ``c_d`` in compression (eq. (3))."""
+
+    name: str
+    c_u: sp.Expr
+    c_d: sp.Expr
+    upper: sp.Expr
+    lower: sp.Expr
+
+
+@dataclass(frozen=True)
+class BaseExcitation:
+    """Prescribed height ``A sin(2 pi f t + phase)`` (eqs. (5)-(6))."""
+
+    name: str
+    symbol: sp.Symbol
+    amplitude: sp.Expr
+    frequency: sp.Expr
+    phase: sp.Expr
+
+    @property
+    def height(self) -> sp.Expr:
+        return self.amplitude * sp.sin(2 * sp.pi * self.frequency * t + self.phase)
+
+
+@dataclass(frozen=True)
+class Force:
+    """External force ``amplitude * waveform(t)`` acting upward at ``height``."""
+
+    name: str
+    amplitude: sp.Expr
+    waveform: sp.Expr
+    height: sp.Expr
+
+    @property
+    def value(self) -> sp.Expr:
+        return self.amplitude * self.waveform
+
+
+#: The two readings of eq. (1). The paper states D in cm and k in N/cm while its
+#: Table 1 lists k in N/m: "cm" reads it as written, F = (k/100) sgn(D)|100 D|^n
+#: with D in m and k the table value; "si" reads F = k sgn(D)|D|^n.
+LENGTH_UNITS: dict[str, sp.Rational] = {"cm": sp.Rational(1, 100), "si": sp.Integer(1)}
+
+
+@dataclass
+class ModelSpec:
+    """Everything the derivation needs to know about one model."""
+
+    name: str
+    title: str = ""
+    description: str = ""
+    reference: str = ""
+    #: Which reading of eq. (1) the power-law springs use (see LENGTH_UNITS).
+    spring_units: str = "si"
+    coordinates: list[Coordinate] = field(default_factory=list)
+    parameters: list[Parameter] = field(default_factory=list)
+    bodies: list[PointMass | PitchingBody] = field(default_factory=list)
+    springs: list[Spring] = field(default_factory=list)
+    dampers: list[Damper | AsymmetricDamper] = field(default_factory=list)
+    excitations: list[BaseExcitation] = field(default_factory=list)
+    forces: list[Force] = field(default_factory=list)
+    gravity: sp.Symbol | None = None
+    #: Period of the forcing, the Poincare (stroboscopic) sampling interval.
+    forcing_period: sp.Expr | None = None
+    #: Parameters fixed at code-generation time (name -> exact value); the
+    #: compiled model refuses any other value for them.
+    frozen: dict[str, sp.Expr] = field(default_factory=dict)
+
+    # -- building -----------------------------------------------------------------
+    def parameter(
+        self,
+        name: str,
+        default: float,
+        unit: str,
+        description: str,
+        *,
+        kind: str,
+        note: str = "",
+    ) -> sp.Symbol:
+        """Declare a named parameter and return its SymPy symbol."""
+        if kind not in KINDS:
+            raise SpecError(f"parameter {name!r}: unknown kind {kind!r}; use one of {sorted(KINDS)}")
+        self._check_new_name(name)
+        bounds, assumptions = KINDS[kind]
+        if not bounds.contains(float(default)):
+            raise SpecError(f"parameter {name!r}: default {default!r} is outside {bounds.describe()}")
+        symbol = sp.Symbol(name, **{"real": True, **assumptions})
+        self.parameters.append(Parameter(name, float(default), unit, description, kind, symbol, bounds, note))
+        return symbol
+
+    def coordinate(self, name: str, unit: str, description: str) -> sp.Symbol:
+        """Declare a generalized coordinate (zero at the static equilibrium)."""
+        self._check_new_name(name)
+        symbol = sp.Symbol(name, real=True)
+        self.coordinates.append(Coordinate(name, unit, description, symbol))
+        return symbol
+
+    def point_mass(self, name: str, mass: sp.Symbol, height: sp.Expr) -> None:
+        self.bodies.append(PointMass(name, mass, sp.sympify(height)))
+
+    def pitching_body(self, name: str, mass: sp.Symbol, inertia: sp.Symbol, heave: sp.Symbol, pitch: sp.Symbol) -> None:
+        self.bodies.append(PitchingBody(name, mass, inertia, heave, pitch))
+
+    def set_gravity(self, g: sp.Symbol) -> None:
+        self.gravity = g
+
+    def spring(
+        self,
+        name: str,
+        k: sp.Expr,
+        n: sp.Expr,
+        *,
+        upper: sp.Expr,
+        lower: sp.Expr,
+        deflection: str | None = None,
+        preload: str | float | sp.Expr = "static",
+    ) -> sp.Symbol:
+        """Add a power-law spring; return the symbol of its static deflection."""
+        label = deflection or f"Delta_{len(self.springs) + 1}"
+        self._check_new_name(label)
+        delta = sp.Symbol(label, real=True)
+        pre = preload if preload == "static" else sp.sympify(preload)
+        self.springs.append(Spring(name, k, n, sp.sympify(upper), sp.sympify(lower), delta, pre))
+        return delta
+
+    def damper(self, name: str, c: sp.Expr, *, upper: sp.Expr, lower: sp.Expr) -> None:
+        self.dampers.append(Damper(name, c, sp.sympify(upper), sp.sympify(lower)))
+
+    def asymmetric_damper(self, name: str, c_u: sp.Expr, c_d: sp.Expr, *, upper: sp.Expr, lower: sp.Expr) -> None:
+        self.dampers.append(AsymmetricDamper(name, c_u, c_d, sp.sympify(upper), sp.sympify(lower)))
+
+    def base_excitation(
+        self, name: str, symbol: str, *, amplitude: sp.Expr, frequency: sp.Expr, phase: sp.Expr = 0
+    ) -> sp.Expr:
+        """Add a road input ``A sin(2 pi f t + phase)``; return its height expression."""
+        exc = BaseExcitation(name, sp.Symbol(symbol, real=True), amplitude, frequency, sp.sympify(phase))
+        self.excitations.append(exc)
+        return exc.height
+
+    def force(self, name: str, amplitude: sp.Expr, waveform: sp.Expr, *, height: sp.Expr) -> None:
+        self.forces.append(Force(name, amplitude, sp.sympify(waveform), sp.sympify(height)))
+
+    def freeze(self, **values: float | sp.Expr) -> None:
+        """Fix parameters at code-generation time (exact values, e.g. 3/2)."""
+        for name, value in values.items():
+            self.param(name)  # raises for unknown names
+            self.frozen[name] = sp.nsimplify(value)
+
+    # -- queries ------------------------------------------------------------------
+    def param(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise SpecError(f"model {self.name!r} has no parameter {name!r}")
+
+    @property
+    def length_unit(self) -> sp.Rational:
+        try:
+            return LENGTH_UNITS[self.spring_units]
+        except KeyError:
+            raise SpecError(f"spring_units={self.spring_units!r}: use one of {sorted(LENGTH_UNITS)}") from None
+
+    @property
+    def parameter_symbols(self) -> list[sp.Symbol]:
+        return [p.symbol for p in self.parameters]
+
+    @property
+    def coordinate_symbols(self) -> list[sp.Symbol]:
+        return [c.symbol for c in self.coordinates]
+
+    def validate(self) -> None:
+        """Check that every expression uses only declared symbols."""
+        if not self.coordinates:
+            raise SpecError(f"model {self.name!r} declares no coordinates")
+        if not any(True for _ in self.bodies):
+            raise SpecError(f"model {self.name!r} declares no masses")
+        allowed = set(self.parameter_symbols) | set(self.coordinate_symbols) | {t}
+        for label, expr in self._expressions():
+            unknown = sp.sympify(expr).free_symbols - allowed
+            if unknown:
+                names = ", ".join(sorted(str(s) for s in unknown))
+                raise SpecError(f"model {self.name!r}: {label} uses undeclared symbol(s) {names}")
+        if self.forcing_period is None:
+            raise SpecError(f"model {self.name!r}: set forcing_period (the Poincare sampling interval)")
+        self.length_unit  # noqa: B018  (raises for an unknown reading)
+
+    def fingerprint(self) -> str:
+        """SHA-256 of a canonical description of the spec (the manifest's spec hash)."""
+        lines = [
+            f"name={self.name}",
+            f"spring_units={self.spring_units}",
+            f"gravity={sp.srepr(self.gravity)}",
+            f"forcing_period={sp.srepr(self.forcing_period)}",
+        ]
+        lines += [f"coordinate {c.name} [{c.unit}] {c.description}" for c in self.coordinates]
+        lines += [f"parameter {p.name}={p.default!r} [{p.unit}] {p.kind} {p.description}" for p in self.parameters]
+        for group in (self.bodies, self.springs, self.dampers, self.excitations, self.forces):
+            for element in group:
+                lines.append(type(element).__name__ + " " + _srepr_fields(element))
+        lines += [f"frozen {k}={sp.srepr(v)}" for k, v in sorted(self.frozen.items())]
+        return hashlib.sha256("\n".join(lines).encode()).hexdigest()
+
+    # -- internals ----------------------------------------------------------------
+    def _check_new_name(self, name: str) -> None:
+        if not name.isidentifier():
+            raise SpecError(f"{name!r} is not a valid name (use letters, digits and _)")
+        taken = {p.name for p in self.parameters} | {c.name for c in self.coordinates}
+        taken |= {s.deflection.name for s in self.springs}
+        if name in taken or name == "t":
+            raise SpecError(f"model {self.name!r}: the name {name!r} is used twice")
+
+    def _expressions(self) -> Iterable[tuple[str, sp.Expr]]:
+        for b in self.bodies:
+            if isinstance(b, PointMass):
+                yield f"mass {b.name!r}", b.mass + b.height
+        for s in self.springs:
+            yield f"spring {s.name!r}", s.k + s.n + s.upper + s.lower
+            if s.preload != "static":
+                yield f"spring {s.name!r} preload", sp.sympify(s.preload)
+        for d in self.dampers:
+            coeffs = d.c if isinstance(d, Damper) else d.c_u + d.c_d
+            yield f"damper {d.name!r}", coeffs + d.upper + d.lower
+        for e in self.excitations:
+            yield f"excitation {e.name!r}", e.height
+        for f in self.forces:
+            yield f"force {f.name!r}", f.value + f.height
+        if self.forcing_period is not None:
+            yield "forcing_period", self.forcing_period
+
+
+def _srepr_fields(element: object) -> str:
+    values = []
+    for name in element.__dataclass_fields__:  # type: ignore[attr-defined]
+        value = getattr(element, name)
+        values.append(f"{name}={value if isinstance(value, str) else sp.srepr(value)}")
+    return " ".join(values)

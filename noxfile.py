@@ -1,0 +1,71 @@
+"""Sessions: derive | tests | lint | paper | bench (``nox -l`` lists them).
+
+``nox`` alone runs ``tests`` and ``lint``, what ``.ci/run`` runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import nox
+
+nox.options.default_venv_backend = "uv|virtualenv"
+nox.options.sessions = ["tests", "lint"]
+
+ROOT = Path(__file__).parent
+#: generated/ is byte-identical only with the SymPy that wrote it: pin it where it matters.
+SYMPY = "sympy==" + json.loads((ROOT / "generated" / "manifest.json").read_text())["sympy"]
+#: modules checked by mypy
+TYPED = ["derivation", "analysis"]
+
+
+@nox.session
+def derive(session: nox.Session) -> None:
+    """Regenerate generated/ (derivation, proof, C code, audit report) and time each stage."""
+    session.install("-e", ".", SYMPY)
+    session.run("python", "-m", "derivation", *session.posargs)
+    # Compile every model in an empty cache so that the printed time is a real build.
+    with tempfile.TemporaryDirectory() as cache:
+        session.run("halfcar", "build", env={"HALFCAR_CACHE_DIR": cache})
+
+
+@nox.session
+def tests(session: nox.Session) -> None:
+    """The test suite (pytest exit code 5, no tests selected, counts as success)."""
+    session.install("-e", ".[test]", SYMPY)
+    session.run("pytest", *session.posargs, success_codes=[0, 5])
+
+
+@nox.session
+def lint(session: nox.Session) -> None:
+    """ruff (lint and format) and mypy on the typed packages."""
+    session.install("-e", ".[lint]", SYMPY)
+    session.run("ruff", "check", ".")
+    session.run("ruff", "format", "--check", ".")
+    session.run("mypy", *TYPED)
+
+
+@nox.session
+def paper(session: nox.Session) -> None:
+    """Reproduce every figure and table of the paper into results/paper/."""
+    session.install("-e", ".")
+    start = time.perf_counter()
+    session.run("halfcar", "paper", "--out", "results/paper", *session.posargs)
+    session.log(f"paper: {time.perf_counter() - start:.1f} s")
+
+
+@nox.session
+def bench(session: nox.Session) -> None:
+    """Benchmarks against SciPy (and JiTCODE when it installs) into results/bench/."""
+    session.install("-e", ".")
+    try:
+        session.install("jitcode")
+    except Exception:
+        session.log("jitcode could not be installed: its rows are skipped")
+    session.run(
+        "halfcar", "bench", "--out", "results/bench", *session.posargs, env={"OMP_NUM_THREADS": "1", **os.environ}
+    )
