@@ -1,0 +1,95 @@
+"""derivation.spec: declarative specs are checked, and a user's own spec file runs through the pipeline."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from analysis import load_model
+from derivation.lagrange import derive
+from derivation.spec import ModelSpec, SpecError
+from derivation.statics import static_deflections
+
+
+def oscillator():
+    spec = ModelSpec("osc", title="test oscillator", spring_units="si")
+    m = spec.parameter("m", 2.0, "kg", "mass", kind="mass")
+    k = spec.parameter("k", 50.0, "N/m", "stiffness", kind="stiffness")
+    f = spec.parameter("f", 1.0, "Hz", "forcing frequency", kind="frequency")
+    x = spec.coordinate("x", "m", "height")
+    spec.point_mass("mass", m, x)
+    spec.spring("spring", k, 1, upper=x, lower=0)
+    spec.forcing_period = 1 / f
+    return spec
+
+
+def test_undeclared_symbol_is_an_error():
+    import sympy as sp
+
+    spec = oscillator()
+    spec.damper("ghost", sp.Symbol("c_ghost"), upper=spec.coordinates[0].symbol, lower=0)
+    with pytest.raises(SpecError, match=r"undeclared symbol.*c_ghost"):
+        derive(spec)
+
+
+def test_duplicate_names_unknown_kinds_and_bad_defaults():
+    spec = oscillator()
+    with pytest.raises(SpecError, match="used twice"):
+        spec.parameter("m", 1.0, "kg", "again", kind="mass")
+    with pytest.raises(SpecError, match="unknown kind"):
+        spec.parameter("z", 1.0, "-", "?", kind="colour")
+    with pytest.raises(SpecError, match="outside"):
+        spec.parameter("n", 0.5, "1", "exponent", kind="exponent")
+
+
+def test_missing_forcing_period_is_an_error():
+    spec = oscillator()
+    spec.forcing_period = None
+    with pytest.raises(SpecError, match="forcing_period"):
+        derive(spec)
+
+
+def test_undetermined_preloads_are_an_error():
+    import sympy as sp
+
+    spec = oscillator()
+    spec.set_gravity(spec.parameter("g", 9.81, "m/s^2", "gravity", kind="acceleration"))
+    spec.spring("second spring", sp.Symbol("k", positive=True), 1, upper=spec.coordinates[0].symbol, lower=0)
+    with pytest.raises(SpecError, match="does not determine the preloads"):
+        static_deflections(spec)
+
+
+def test_user_spec_file_runs_through_the_whole_pipeline(tmp_path):
+    """A hanging mass on a linear spring: m x'' = -k (x - Delta) - m g with Delta = -m g / k... here loaded."""
+    path = tmp_path / "hanging.py"
+    path.write_text(
+        textwrap.dedent(
+            """
+            from derivation.spec import ModelSpec
+
+            def spec():
+                s = ModelSpec("hanging_mass", title="mass on a spring under gravity", spring_units="si")
+                m = s.parameter("m", 3.0, "kg", "mass", kind="mass")
+                k = s.parameter("k", 300.0, "N/m", "stiffness", kind="stiffness")
+                c = s.parameter("c", 2.0, "kg/s", "damping", kind="damping")
+                g = s.parameter("g", 9.81, "m/s^2", "gravity", kind="acceleration")
+                w = s.parameter("w", 5.0, "rad/s", "forcing", kind="frequency")
+                x = s.coordinate("x", "m", "height")
+                s.point_mass("mass", m, x)
+                s.set_gravity(g)
+                s.spring("spring", k, 1, upper=x, lower=0, deflection="Delta")
+                s.damper("damper", c, upper=x, lower=0)
+                s.forcing_period = 2 * 3.141592653589793 / w
+                return s
+            """
+        )
+    )
+    model = load_model(path)
+    p = model.default_params()
+    assert model.state_names == ("x", "x_dot")
+    assert model.derived(p)["Delta"] == pytest.approx(p["m"] * p["g"] / p["k"], rel=1e-14)
+    y = np.array([0.02, -0.3])
+    expected = [-0.3, (-p["k"] * 0.02 - p["c"] * -0.3) / p["m"]]  # gravity balanced by the preload
+    assert model.rhs(0.0, y, p) == pytest.approx(expected, rel=1e-13)
