@@ -39,7 +39,30 @@ import cffi
 
 #: Flags for every build. -fno-math-errno lets sqrt inline; no -ffast-math:
 #: the integrators rely on IEEE semantics (isfinite, exact rounding order).
-COMPILE_ARGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-fPIC")
+#: On x86-64, -march=native makes the integration about 1.15x faster (measured
+#: in the benchmark); the cache key then includes the CPU's feature flags, so a
+#: home directory shared by different machines never loads a foreign build.
+#: HALFCAR_PORTABLE=1 leaves it out.
+BASE_COMPILE_ARGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-fPIC")
+
+
+def default_compile_args() -> tuple[str, ...]:
+    native = platform.machine().lower() in ("x86_64", "amd64") and not os.environ.get("HALFCAR_PORTABLE")
+    return BASE_COMPILE_ARGS + (("-march=native",) if native else ())
+
+
+COMPILE_ARGS = default_compile_args()
+
+
+def cpu_signature() -> str:
+    """The CPU model and feature flags (Linux), for the cache key of -march=native builds."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor()
+    keep = [line for line in text.splitlines() if line.startswith(("flags", "model name"))][:2]
+    return hashlib.sha256("\n".join(keep).encode()).hexdigest()[:16]
+
 
 INSTALL_HINT = (
     "install a C compiler and the Python headers: Debian/Ubuntu `apt-get install gcc python3-dev`, "
@@ -105,6 +128,7 @@ def module_key(files: dict[str, str], main: str, cdef: str, flags: tuple[str, ..
         "python": sys.implementation.cache_tag,
         "abi": sysconfig.get_config_var("EXT_SUFFIX"),
         "machine": platform.machine(),
+        "cpu": cpu_signature() if "-march=native" in flags else "",
         "cffi": cffi.__version__,
     }
     h.update(json.dumps(payload, sort_keys=True).encode())

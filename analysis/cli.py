@@ -6,6 +6,9 @@ import argparse
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import pandas as pd
 
 from .model import builtin_models, load_model
 
@@ -53,6 +56,21 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convergence(args: argparse.Namespace) -> int:
+    """Poincare section and largest exponent at successively tighter tolerances (and RK4 step counts)."""
+    from .convergence import convergence_study, protocol
+    from .tables import write_table
+
+    model = load_model(args.model)
+    params = model.params(parse_assignments(args.set))
+    frame = convergence_study(model, params)
+    path = write_table(frame, Path(args.out) / "convergence.csv", model=model, params=params, protocol=protocol())
+    with pd.option_context("display.width", 200, "display.max_columns", 20, "display.float_format", "{:.3g}".format):
+        print(frame.to_string(index=False))
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="halfcar", description="Zhu & Ishitobi (2004) half-car: studies and tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -67,7 +85,17 @@ def build_parser() -> argparse.ArgumentParser:
     i = add("info", cmd_info, "show a model's states, parameters and derived quantities")
     i.add_argument("--model", default="halfcar")
     i.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    c = add(
+        "convergence", cmd_convergence, "the Poincare section and Lyapunov exponent at tighter and tighter tolerances"
+    )
+    add_common(c, "results/convergence")
     return parser
+
+
+def add_common(p: argparse.ArgumentParser, default_out: str) -> None:
+    p.add_argument("--model", default="halfcar", help="built-in model name or spec file (default: halfcar)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--out", default=default_out, help=f"output directory (default: {default_out})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

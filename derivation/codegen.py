@@ -6,18 +6,28 @@ The generated translation unit defines, for ``N`` states and ``P`` parameters:
     copies the ``P`` parameters into the work array ``w`` and appends every
     parameter-only constant (static deflections, ``2 pi f``, ``k/100/m``...).
     Call it once per parameter set; everything below reads ``w``.
-``model_rhs(t, y, w, dy)``
+``model_rhs(t, y, w, mode, mismatch, dy)``
     the right-hand side ``dy = f(t, y)``.
-``model_jac(t, y, w, jac)``
-    the dense Jacobian ``d f / d y`` in row-major order.
-``model_rhs_jmul(t, y, w, k, phi, dy, dphi, trace)``
+``model_jac(t, y, w, mode, mismatch, jac)``
+    the dense Jacobian ``d f / d y`` in row-major order (one-sided at the kinks).
+``model_rhs_jmul(t, y, w, mode, mismatch, k, phi, dy, dphi, trace)``
     ``f``, the product ``J Phi`` for ``k`` tangent vectors stored row-major as
     an ``N x k`` block, and ``trace(J)``, sharing one CSE: the variational
     equations' right-hand side.
+``model_switches(t, y, w, g)``
+    the switching functions: first the relative velocities of the asymmetric
+    dampers (``MODEL_NDAMPERS``), then the deformations of the springs whose
+    force is not smooth at ``D = 0`` (``MODEL_NSWITCH`` in all).
 ``model_derived(p, out)``
     named derived quantities: the forcing period and the static deflections.
 
-All of them are ``static`` so that the integrators, compiled in the same
+``mode`` selects the damper branches: ``HC_PHYSICAL`` lets the sign of each
+relative velocity decide (eq. (3) as printed); otherwise bit ``i`` says
+whether damper ``i`` is in rebound, and ``*mismatch`` collects the dampers whose
+relative velocity was seen on the other side. The event-locating integrator
+freezes the branches during a step so that the step sees a smooth vector field.
+
+All functions are ``static`` so that the integrators, compiled in the same
 translation unit, inline them. They are printed from the expressions that the
 audit (``derivation.paper``, ``derivation.statics``) checked: the only steps
 between are the value-preserving rewrites of :mod:`derivation.printer`.
@@ -31,7 +41,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import __version__
-from .lagrange import EquationsOfMotion, derive
+from .lagrange import EquationsOfMotion, Switch, derive
 from .printer import (
     ModelCPrinter,
     ParameterHoister,
@@ -41,6 +51,23 @@ from .printer import (
 )
 from .spec import ModelSpec, t
 from .statics import static_deflections
+
+MODE_MACROS = """\
+/* Damper branches (eq. (3)). With HC_PHYSICAL set in `mode` the sign of the relative
+ * velocity v decides (c_u for v >= 0). Otherwise bit i of `mode` says whether damper i is in
+ * rebound: the event-locating integrator freezes the branch within a step, and bit i of
+ * *mismatch records that some evaluation saw v on the other side of the frozen branch. */
+#ifndef HC_PHYSICAL
+#define HC_PHYSICAL (1u << 31)
+static inline int hc_rebound(unsigned mode, unsigned *mismatch, int i, double v)
+{
+    if (mode & HC_PHYSICAL) return v >= 0.0;
+    const int frozen = (int)((mode >> i) & 1u);
+    if ((v >= 0.0) != frozen) *mismatch |= 1u << i;
+    return frozen;
+}
+#endif
+#define HC_REBOUND(i, v) hc_rebound(mode, mismatch, (i), (v))"""
 
 
 @dataclass(frozen=True)
@@ -61,6 +88,25 @@ def substituted_equations(eom: EquationsOfMotion) -> tuple[list[sp.Expr], dict[s
     return rhs, frozen
 
 
+def nonsmooth_switches(eom: EquationsOfMotion, frozen: dict[sp.Symbol, sp.Expr]) -> list[Switch]:
+    """Damper switches, then springs whose exponent is not an odd integer (those are smooth)."""
+    result = []
+    for s in eom.switches:
+        if s.kind == "spring":
+            n = sp.sympify(s.exponent).subs(frozen)
+            if n.is_Integer and n.is_odd:
+                continue
+        result.append(s)
+    return sorted(result, key=lambda s: s.kind != "damper")
+
+
+def _signature(name: str, args: str) -> str:
+    return f"static inline void {name}({args})"
+
+
+STEP_ARGS = "double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch"
+
+
 def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> GeneratedModel:
     """Derive (unless given) and print ``spec`` as C99."""
     eom = eom or derive(spec)
@@ -70,23 +116,24 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
     n_param = len(params)
     rhs, frozen = substituted_equations(eom)
     free_params = [p for p in params if p not in frozen]
+    deflections = static_deflections(spec)
+    switches = nonsmooth_switches(eom, frozen)
+    n_dampers = sum(s.kind == "damper" for s in switches)
+    switch_exprs = [sp.sympify(s.expr).subs(deflections).subs(frozen) for s in switches]
 
     jac = sp.Matrix(rhs).jacobian(state)
     trace = sp.Add(*(jac[i, i] for i in range(n_state)))
-    deflections = static_deflections(spec)
     derived_names = ["forcing_period", *(s.deflection.name for s in spec.springs)]
     derived_exprs = [spec.forcing_period, *(deflections[s.deflection] for s in spec.springs)]
     derived_exprs = [sp.sympify(e).subs(frozen) for e in derived_exprs]
 
     # Rewrites, then hoisting of parameter-only subexpressions into w.
     param_set = set(free_params)
-    rhs_p = prepare_expressions(rhs, param_set)
-    jac_p = prepare_expressions(list(jac), param_set)
-    trace_p = prepare_expressions([trace], param_set)[0]
     hoister = ParameterHoister(param_set)
-    rhs_h = [hoister.visit(e) for e in rhs_p]
-    jac_h = [hoister.visit(e) for e in jac_p]
-    trace_h = hoister.visit(trace_p)
+    rhs_h = [hoister.visit(e) for e in prepare_expressions(rhs, param_set)]
+    jac_h = [hoister.visit(e) for e in prepare_expressions(list(jac), param_set)]
+    trace_h = hoister.visit(prepare_expressions([trace], param_set)[0])
+    switch_h = [hoister.visit(e) for e in prepare_expressions(switch_exprs, param_set)]
     constants = hoister.definitions
     n_work = n_param + len(constants)
 
@@ -109,48 +156,61 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
         prologue=["    for (int i = 0; i < MODEL_NPARAM; ++i) w[i] = p[i];"],
     )
     rhs_fn = cse_function(
-        "static inline void model_rhs(double t, const double *restrict y, const double *restrict w, "
-        "double *restrict dy)",
+        _signature("model_rhs", STEP_ARGS + ", double *restrict dy"),
         "Right-hand side dy = f(t, y).",
         [f"dy[{i}]" for i in range(n_state)],
         rhs_h,
         "x",
+        prologue=["    (void)mode; (void)mismatch;"],
     )
     jac_fn = cse_function(
-        "static inline void model_jac(double t, const double *restrict y, const double *restrict w, "
-        "double *restrict jac)",
+        _signature("model_jac", STEP_ARGS + ", double *restrict jac"),
         "Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written).",
         [f"jac[{k}]" for k in range(n_state * n_state)],
         jac_h,
         "x",
+        prologue=["    (void)mode; (void)mismatch;"],
     )
     jmul_targets = [f"dy[{i}]" for i in range(n_state)] + ["*trace"]
     jmul_exprs = [*rhs_h, trace_h]
-    jac_locals = []
+    jac_locals = set()
     for i, j in nonzero:
         value = jac_h[i * n_state + j]
         if value != 1:
-            jac_locals.append((i, j))
+            jac_locals.add((i, j))
             jmul_targets.append(f"const double J{i}_{j}")
             jmul_exprs.append(value)
     loop = ["    for (int c = 0; c < k; ++c) {"]
     for i in range(n_state):
-        terms = []
-        for j in range(n_state):
-            if (i, j) not in nonzero:
-                continue
-            phi = f"phi[{j} * k + c]"
-            terms.append(phi if (i, j) not in jac_locals else f"J{i}_{j} * {phi}")
+        terms = [
+            f"J{i}_{j} * phi[{j} * k + c]" if (i, j) in jac_locals else f"phi[{j} * k + c]"
+            for j in range(n_state)
+            if (i, j) in nonzero
+        ]
         loop.append(f"        dphi[{i} * k + c] = {' + '.join(terms) if terms else '0.0'};")
     loop.append("    }")
     jmul_fn = cse_function(
-        "static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, "
-        "const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)",
+        _signature(
+            "model_rhs_jmul",
+            STEP_ARGS + ", int k, const double *restrict phi, double *restrict dy, double *restrict dphi, "
+            "double *restrict trace",
+        ),
         "f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J.",
         jmul_targets,
         jmul_exprs,
         "x",
+        prologue=["    (void)mode; (void)mismatch;"],
         epilogue=loop,
+    )
+    switch_fn = cse_function(
+        _signature(
+            "model_switches", "double t, const double *restrict y, const double *restrict w, double *restrict g"
+        ),
+        "Switching functions: " + "; ".join(f"g[{i}] {s.kind} {s.name}" for i, s in enumerate(switches)) + ".",
+        [f"g[{i}]" for i in range(len(switches))],
+        switch_h,
+        "x",
+        prologue=["    (void)t; (void)y; (void)w; (void)g;"],
     )
     derived_fn = cse_function(
         "static void model_derived(const double *restrict p, double *restrict out)",
@@ -160,7 +220,7 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
         "q",
     )
 
-    header = _header(spec, eom, n_work, derived_names, nonzero, frozen)
+    header = _header(spec, eom, n_work, derived_names, nonzero, switches, n_dampers)
     body_parts = [
         f"/* {spec.name}.c: generated by `python -m derivation` (derivation {__version__}). Do not edit. */",
         f'#include "{spec.name}.h"',
@@ -173,6 +233,8 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
         jac_fn.render(printer),
         "",
         jmul_fn.render(printer),
+        "",
+        switch_fn.render(printer),
         "",
         derived_fn.render(param_printer),
         "",
@@ -205,6 +267,7 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
         ],
         "n_work": n_work,
         "derived": derived_names,
+        "switches": [{"name": s.name, "kind": s.kind} for s in switches],
         "forcing_period": str(spec.forcing_period),
         "jacobian_nonzeros": len(nonzero),
         "operation_counts": {
@@ -223,7 +286,8 @@ def _header(
     n_work: int,
     derived_names: list[str],
     nonzero: list[tuple[int, int]],
-    frozen: dict[sp.Symbol, sp.Expr],
+    switches: list[Switch],
+    n_dampers: int,
 ) -> str:
     guard = f"MODEL_{spec.name.upper()}_H"
     lines = [
@@ -239,6 +303,10 @@ def _header(
         f"#define MODEL_NWORK {n_work}",
         f"#define MODEL_NDERIVED {len(derived_names)}",
         f"#define MODEL_JAC_NONZEROS {len(nonzero)}",
+        f"#define MODEL_NSWITCH {len(switches)}",
+        f"#define MODEL_NDAMPERS {n_dampers}",
+        "",
+        MODE_MACROS,
         "",
         "/* State y[i]:",
     ]
@@ -251,16 +319,21 @@ def _header(
         extra = f"  FROZEN at {spec.frozen[p.name]} in this code" if p.name in spec.frozen else ""
         lines.append(f" *   {i:2d}  {p.name} [{p.unit}] {p.description}{extra}")
     lines.append(" */")
+    lines.append("/* Switching functions g[i] of model_switches:")
+    for i, s in enumerate(switches):
+        lines.append(f" *   {i:2d}  {s.kind:<6s} {s.name}")
+    lines.append(" */")
     lines.append("/* Derived quantities out[i] of model_derived: " + ", ".join(derived_names) + " */")
+    step_args = STEP_ARGS
     lines += [
         "",
         "static void model_prepare(const double *restrict p, double *restrict w);",
-        "static inline void model_rhs(double t, const double *restrict y, const double *restrict w, "
-        "double *restrict dy);",
-        "static inline void model_jac(double t, const double *restrict y, const double *restrict w, "
-        "double *restrict jac);",
-        "static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, "
-        "const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);",
+        f"static inline void model_rhs({step_args}, double *restrict dy);",
+        f"static inline void model_jac({step_args}, double *restrict jac);",
+        f"static inline void model_rhs_jmul({step_args}, int k, const double *restrict phi, double *restrict dy, "
+        "double *restrict dphi, double *restrict trace);",
+        "static inline void model_switches(double t, const double *restrict y, const double *restrict w, "
+        "double *restrict g);",
         "static void model_derived(const double *restrict p, double *restrict out);",
         "",
         f"#endif /* {guard} */",

@@ -18,6 +18,14 @@ are zero almost everywhere but cannot be printed as C. These functions state
 the derivative that is meant. ``rewrite(sp.sign)`` gives the textbook form used
 to compare with the paper's printed equations.
 
+``damper_coefficient(v, c_u, c_d, i)``
+    The coefficient of eq. (3): ``c_u`` for ``v >= 0`` (rebound), ``c_d`` below.
+    Piecewise constant in ``v``, so its derivative in ``v`` is zero: the
+    one-sided Jacobian, right almost everywhere because the damper force
+    ``c(v) v`` is continuous (DESIGN.md section 2). ``i`` numbers the
+    asymmetric dampers of a spec; the generated C uses it to freeze the branch
+    within an integration step (see ``analysis/csrc/integrate.c``).
+
 For code generation :func:`expand_signed_powers` turns ``spow(D, n)`` into
 ``D * |D|**(n - 1)``, the same value, so that the force and its derivative
 share the one expensive power ``|D|**(n - 1)`` after common-subexpression
@@ -91,10 +99,46 @@ class spring_energy(sp.Function):
         return rf"\frac{{\left|{d}\right|^{{{n} + 1}}}}{{{n} + 1}}"
 
 
-def to_sign_abs(expr: sp.Expr) -> sp.Expr:
-    """Replace :class:`spow` and :class:`spring_energy` by ``sign``/``Abs`` forms."""
-    return expr.replace(spow, lambda d, n: sp.sign(d) * sp.Abs(d) ** n).replace(
-        spring_energy, lambda d, n: sp.Abs(d) ** (n + 1) / (n + 1)
+class damper_coefficient(sp.Function):
+    """Eq. (3): ``c_u`` where ``v >= 0``, ``c_d`` where ``v < 0``; arguments ``(v, c_u, c_d, i)``."""
+
+    nargs = 4
+
+    @classmethod
+    def eval(cls, v: sp.Expr, c_u: sp.Expr, c_d: sp.Expr, index: sp.Expr) -> sp.Expr | None:
+        if v.is_nonnegative:
+            return c_u
+        if v.is_negative:
+            return c_d
+        return None
+
+    def fdiff(self, argindex: int = 1) -> sp.Expr:
+        v = self.args[0]
+        if argindex == 1:
+            return sp.S.Zero
+        if argindex == 2:
+            return sp.Piecewise((1, v >= 0), (0, True))
+        if argindex == 3:
+            return sp.Piecewise((0, v >= 0), (1, True))
+        raise ArgumentIndexError(self, argindex)
+
+    def _eval_rewrite_as_Piecewise(
+        self, v: sp.Expr, c_u: sp.Expr, c_d: sp.Expr, index: sp.Expr, **kwargs: object
+    ) -> sp.Expr:
+        return sp.Piecewise((c_u, v >= 0), (c_d, True))
+
+    def _latex(self, printer: sp.printing.latex.LatexPrinter) -> str:
+        v, c_u, c_d = (printer._print(a) for a in self.args[:3])
+        return rf"\begin{{cases}} {c_u} & {v} \geq 0 \\ {c_d} & \text{{otherwise}} \end{{cases}}"
+
+
+def to_elementary(expr: sp.Expr) -> sp.Expr:
+    """Replace the functions of this module by ``sign``/``Abs``/``Piecewise`` forms."""
+    return (
+        sp.sympify(expr)
+        .replace(spow, lambda d, n: sp.sign(d) * sp.Abs(d) ** n)
+        .replace(spring_energy, lambda d, n: sp.Abs(d) ** (n + 1) / (n + 1))
+        .replace(damper_coefficient, lambda v, c_u, c_d, i: sp.Piecewise((c_u, v >= 0), (c_d, True)))
     )
 
 

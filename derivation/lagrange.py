@@ -29,8 +29,26 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .functions import spring_energy
+from .functions import damper_coefficient, spring_energy
 from .spec import AsymmetricDamper, ModelSpec, PitchingBody, PointMass, t
+
+
+@dataclass(frozen=True)
+class Switch:
+    """A surface where the vector field is not smooth: ``expr = 0``.
+
+    ``kind`` is ``"damper"`` (eq. (3) changes branch where the relative velocity
+    ``expr`` changes sign; ``index`` is the damper's number in
+    :class:`~derivation.functions.damper_coefficient`) or ``"spring"``
+    (``sgn(D)|D|^n`` at ``D = expr = 0``, where its second derivative is
+    unbounded for non-integer ``n``; ``exponent`` says which).
+    """
+
+    name: str
+    kind: str
+    expr: sp.Expr
+    index: int = -1
+    exponent: sp.Expr = sp.S.One
 
 
 @dataclass(frozen=True)
@@ -49,6 +67,8 @@ class EquationsOfMotion:
     forces: list[sp.Expr]
     #: first-order right-hand side over ``state = q + qd``.
     rhs: list[sp.Expr]
+    #: where the right-hand side is not smooth (damper branches, spring zero crossings)
+    switches: list[Switch]
 
     @property
     def state(self) -> list[sp.Symbol]:
@@ -76,10 +96,10 @@ def time_derivative(expr: sp.Expr, q: list[sp.Symbol], qd: list[sp.Symbol], qdd:
     return result
 
 
-def damper_tension(damper: object, v: sp.Expr) -> sp.Expr:
-    """Tension of a damper at elongation rate ``v`` (eqs. (2)-(4))."""
+def damper_tension(damper: object, v: sp.Expr, index: int = 0) -> sp.Expr:
+    """Tension of a damper at elongation rate ``v`` (eqs. (2)-(4)); ``index`` numbers asymmetric ones."""
     if isinstance(damper, AsymmetricDamper):
-        return sp.Piecewise((damper.c_u, v >= 0), (damper.c_d, True)) * v
+        return damper_coefficient(v, damper.c_u, damper.c_d, index) * v
     return damper.c * v  # type: ignore[attr-defined]
 
 
@@ -112,14 +132,20 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
             raise TypeError(body)
         if spec.gravity is not None:
             potential += body.mass * spec.gravity * height
+    switches: list[Switch] = []
     for spring in spec.springs:
         d = spring_deformation(spec, spring)
         potential += spring.k * ell**2 * spring_energy(d / ell, spring.n)
+        switches.append(Switch(spring.name, "spring", d, exponent=sp.sympify(spring.n)))
 
     generalized = [sp.S.Zero] * len(q)
+    n_asymmetric = 0
     for damper in spec.dampers:
         v = ddt(damper.upper - damper.lower)
-        tension = damper_tension(damper, v)
+        tension = damper_tension(damper, v, n_asymmetric)
+        if isinstance(damper, AsymmetricDamper):
+            switches.insert(n_asymmetric, Switch(damper.name, "damper", v, index=n_asymmetric))
+            n_asymmetric += 1
         for i, qdi in enumerate(qd):
             generalized[i] -= tension * sp.diff(v, qdi)
     for force in spec.forces:
@@ -152,4 +178,5 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
         mass_matrix=mass_matrix,
         forces=forces,
         rhs=list(qd) + accelerations,
+        switches=switches,
     )

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from .functions import to_sign_abs
+from .functions import to_elementary
 from .lagrange import EquationsOfMotion
 from .spec import LENGTH_UNITS, ModelSpec, t
 
@@ -224,7 +224,7 @@ def prove(eom: EquationsOfMotion, n_points: int = 200, seed: int = 20040101) -> 
         coefficient_matches = sp.simplify(eq.lhs - eom.mass_matrix[i, i] * acc) == 0 and all(
             eom.mass_matrix[i, j] == 0 for j in range(len(eom.q)) if j != i
         )
-        derived = to_sign_abs(eom.forces[i])
+        derived = to_elementary(eom.forces[i])
         f_derived = sp.lambdify(lam_args, derived, modules="numpy")
         f_printed = sp.lambdify(lam_args, eq.rhs, modules="numpy")
         worst = 0.0
@@ -241,7 +241,7 @@ def prove(eom: EquationsOfMotion, n_points: int = 200, seed: int = 20040101) -> 
     # The typos matter: the uncorrected eq. (9) must not equal the derivation.
     eq9 = next(e for e in tr.printed if e.number == 9)
     i9 = coordinate_index["x_f"]
-    uncorrected_differs = sp.expand(to_sign_abs(eom.forces[i9]) - eq9.rhs) != 0
+    uncorrected_differs = sp.expand(to_elementary(eom.forces[i9]) - eq9.rhs) != 0
     return Proof(tr.reading, checks, n_points, uncorrected_differs)
 
 

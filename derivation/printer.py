@@ -13,8 +13,10 @@ each leaves the value unchanged:
    computed once per parameter set by ``model_prepare`` into the work array
    ``w``; the per-step functions read ``w``.
 
-Then common-subexpression elimination (``sympy.cse``) and a C99 printer that
-writes ``|x|^(1/2)`` as ``sqrt(fabs(x))``, ``|x|^(1/4)`` as
+Eq. (3) is printed as ``HC_REBOUND(i, v) ? c_u : c_d``: the sign of ``v``
+decides unless the caller froze damper ``i``'s branch in ``mode`` (see the
+generated header). Then common-subexpression elimination (``sympy.cse``) and
+a C99 printer that writes ``|x|^(1/2)`` as ``sqrt(fabs(x))``, ``|x|^(1/4)`` as
 ``sqrt(sqrt(fabs(x)))`` and small integer powers as products.
 """
 
@@ -30,32 +32,11 @@ from .functions import expand_signed_powers
 from .spec import t
 
 
-class switch_on_sign(sp.Function):
-    """``switch_on_sign(v, a, b)`` is ``a`` where ``v >= 0`` and ``b`` where ``v < 0``.
-
-    The code-generation form of eq. (3)'s ``Piecewise``: it keeps the switching
-    variable ``v`` itself (SymPy canonicalises ``v >= 0`` into ``-v <= 0``),
-    so CSE shares ``v`` between the condition and the force ``c(v) v``.
-    """
-
-    nargs = 3
-
-
-def piecewise_to_switch(expr: sp.Expr) -> sp.Expr:
-    """Rewrite two-branch ``Piecewise((a, v >= 0), (b, True))`` as :class:`switch_on_sign`."""
-
-    def convert(*pairs: sp.Basic) -> sp.Expr:
-        if len(pairs) == 2 and pairs[1].cond == sp.true:
-            (a, cond), (b, _) = pairs
-            if isinstance(cond, sp.GreaterThan) and cond.rhs == 0:
-                return switch_on_sign(cond.lhs, a, b)
-            if isinstance(cond, sp.LessThan) and cond.rhs == 0:
-                return switch_on_sign(-cond.lhs, a, b)
-            if isinstance(cond, sp.LessThan) and cond.lhs == 0:
-                return switch_on_sign(cond.rhs, a, b)
-        raise NotImplementedError(f"no C form for Piecewise{pairs}")
-
-    return expr.replace(sp.Piecewise, convert)
+def check_printable(expr: sp.Expr) -> sp.Expr:
+    """The C printer has no form for a general ``Piecewise``: eq. (3) arrives as ``damper_coefficient``."""
+    if expr.has(sp.Piecewise):
+        raise NotImplementedError(f"no C form for a Piecewise in {expr}")
+    return expr
 
 
 class ModelCPrinter(C99CodePrinter):
@@ -70,9 +51,9 @@ class ModelCPrinter(C99CodePrinter):
             return self._names[expr]
         return super()._print_Symbol(expr)
 
-    def _print_switch_on_sign(self, expr: sp.Expr) -> str:
-        v, a, b = (self._print(arg) for arg in expr.args)
-        return f"(({v} >= 0.0) ? {a} : {b})"
+    def _print_damper_coefficient(self, expr: sp.Expr) -> str:
+        v, c_u, c_d = (self._print(arg) for arg in expr.args[:3])
+        return f"(HC_REBOUND({int(expr.args[3])}, {v}) ? {c_u} : {c_d})"
 
     def _print_Pi(self, expr: sp.Expr) -> str:
         return "3.14159265358979323846"
@@ -170,8 +151,8 @@ class ParameterHoister:
 
 
 def prepare_expressions(exprs: Iterable[sp.Expr], parameters: set[sp.Symbol]) -> list[sp.Expr]:
-    """Transformations 1 and 2 of the module docstring, and eq. (3) as a switch."""
-    return [piecewise_to_switch(expand_phase_shifts(expand_signed_powers(sp.sympify(e)), parameters)) for e in exprs]
+    """Transformations 1 and 2 of the module docstring."""
+    return [check_printable(expand_phase_shifts(expand_signed_powers(sp.sympify(e)), parameters)) for e in exprs]
 
 
 @dataclass

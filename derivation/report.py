@@ -11,7 +11,7 @@ import numpy as np
 import sympy as sp
 
 from . import __version__
-from .functions import to_sign_abs
+from .functions import to_elementary
 from .lagrange import EquationsOfMotion
 from .paper import TEXT_NOTES, Proof, transcribe
 from .spec import ModelSpec, t
@@ -184,7 +184,7 @@ def halfcar_report(
             w("")
         w("Derived (Euler-Lagrange, cm reading):")
         w("")
-        w(f"$${_latex(cm.mass_matrix[i, i] * acc)} = {_latex(to_sign_abs(cm.forces[i]))}$$")
+        w(f"$${_latex(cm.mass_matrix[i, i] * acc)} = {_latex(to_elementary(cm.forces[i]))}$$")
         w("")
     w("## 4. Typos in the printed equations")
     w("")
@@ -295,7 +295,7 @@ def halfcar_report(
         out.extend(element_list(eom.spec))
         w("")
         for i, acc in enumerate(eom.qdd):
-            w(f"$${_latex(eom.mass_matrix[i, i] * acc)} = {_latex(to_sign_abs(eom.forces[i]))}$$")
+            w(f"$${_latex(eom.mass_matrix[i, i] * acc)} = {_latex(to_elementary(eom.forces[i]))}$$")
             w("")
         w(f"Static equilibrium residual: `{equilibrium_residual(eom)}`")
         w("")

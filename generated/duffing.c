@@ -16,15 +16,17 @@ static void model_prepare(const double *restrict p, double *restrict w)
 }
 
 /* Right-hand side dy = f(t, y). */
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy)
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
+    (void)mode; (void)mismatch;
     dy[0] = y[1];
     dy[1] = w[6]*(w[4]*cos(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac)
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac)
 {
+    (void)mode; (void)mismatch;
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = w[6]*(w[7] + w[10]*(y[0]*y[0]));
@@ -32,8 +34,9 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 }
 
 /* f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J. */
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
+    (void)mode; (void)mismatch;
     dy[0] = y[1];
     dy[1] = w[6]*(w[4]*cos(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
     *trace = w[11];
@@ -43,6 +46,12 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
         dphi[0 * k + c] = phi[1 * k + c];
         dphi[1 * k + c] = J1_0 * phi[0 * k + c] + J1_1 * phi[1 * k + c];
     }
+}
+
+/* Switching functions: . */
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
+{
+    (void)t; (void)y; (void)w; (void)g;
 }
 
 /* Derived quantities: forcing_period, Delta_1, Delta_3. */

@@ -10,6 +10,24 @@
 #define MODEL_NWORK 12
 #define MODEL_NDERIVED 3
 #define MODEL_JAC_NONZEROS 3
+#define MODEL_NSWITCH 0
+#define MODEL_NDAMPERS 0
+
+/* Damper branches (eq. (3)). With HC_PHYSICAL set in `mode` the sign of the relative
+ * velocity v decides (c_u for v >= 0). Otherwise bit i of `mode` says whether damper i is in
+ * rebound: the event-locating integrator freezes the branch within a step, and bit i of
+ * *mismatch records that some evaluation saw v on the other side of the frozen branch. */
+#ifndef HC_PHYSICAL
+#define HC_PHYSICAL (1u << 31)
+static inline int hc_rebound(unsigned mode, unsigned *mismatch, int i, double v)
+{
+    if (mode & HC_PHYSICAL) return v >= 0.0;
+    const int frozen = (int)((mode >> i) & 1u);
+    if ((v >= 0.0) != frozen) *mismatch |= 1u << i;
+    return frozen;
+}
+#endif
+#define HC_REBOUND(i, v) hc_rebound(mode, mismatch, (i), (v))
 
 /* State y[i]:
  *    0  x [m]
@@ -23,12 +41,15 @@
  *    4  F [N] forcing amplitude
  *    5  w [rad/s] forcing angular frequency
  */
+/* Switching functions g[i] of model_switches:
+ */
 /* Derived quantities out[i] of model_derived: forcing_period, Delta_1, Delta_3 */
 
 static void model_prepare(const double *restrict p, double *restrict w);
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy);
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac);
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy);
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac);
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_DUFFING_H */

@@ -9,106 +9,120 @@ static void model_prepare(const double *restrict p, double *restrict w)
     const double q0 = (1.0/p[0]);
     const double q1 = ((1.0/100.0))*p[6];
     const double q2 = p[4] + p[5];
-    const double q3 = 10.0*pow(10.0, (1.0/3.0))*pow(p[23], (2.0/3.0))*pow(p[0], (2.0/3.0))/pow(q2, (2.0/3.0));
-    const double q4 = pow(p[5], (2.0/3.0))*q3/pow(p[6], (2.0/3.0));
-    const double q5 = 100.0*p[4];
-    const double q6 = ((1.0/100.0))*p[7];
-    const double q7 = pow(p[4], (2.0/3.0))*q3/pow(p[7], (2.0/3.0));
-    const double q8 = 100.0*p[5];
-    const double q9 = (1.0/p[1]);
-    const double q10 = p[5]*q6;
-    const double q11 = p[4]*q1;
-    const double q12 = (1.0/p[2]);
-    const double q13 = 2.0*3.14159265358979323846*p[21];
-    const double q14 = 10.0*pow(10.0, (3.0/5.0))*pow(p[23], (4.0/5.0))/pow(q2, (4.0/5.0));
-    const double q15 = q14*pow(p[4]*p[2] + p[5]*p[0] + p[5]*p[2], (4.0/5.0))/pow(p[8], (4.0/5.0));
-    const double q16 = 100.0*p[20];
-    const double q17 = (1.0/p[3]);
-    const double q18 = sin(p[22]);
-    const double q19 = q14*pow(p[4]*p[0] + p[4]*p[3] + p[5]*p[3], (4.0/5.0))/pow(p[9], (4.0/5.0));
-    const double q20 = ((3.0/2.0))*p[6];
-    const double q21 = ((3.0/2.0))*p[7];
-    const double q22 = p[5]*q21;
-    const double q23 = p[4]*q20;
-    const double q24 = (p[4]*p[4]);
-    const double q25 = (p[5]*p[5]);
-    const double q26 = p[4]*q9;
-    const double q27 = p[5]*q9;
+    const double q3 = pow(10.0, (1.0/3.0))*pow(p[23], (2.0/3.0))*pow(p[0], (2.0/3.0))/pow(q2, (2.0/3.0));
+    const double q4 = 10.0*q3;
+    const double q5 = pow(p[5], (2.0/3.0))/pow(p[6], (2.0/3.0));
+    const double q6 = q4*q5;
+    const double q7 = 100.0*p[4];
+    const double q8 = ((1.0/100.0))*p[7];
+    const double q9 = pow(p[4], (2.0/3.0))/pow(p[7], (2.0/3.0));
+    const double q10 = q4*q9;
+    const double q11 = 100.0*p[5];
+    const double q12 = (1.0/p[1]);
+    const double q13 = p[5]*q8;
+    const double q14 = p[4]*q1;
+    const double q15 = (1.0/p[2]);
+    const double q16 = 2.0*3.14159265358979323846*p[21];
+    const double q17 = pow(10.0, (3.0/5.0))*pow(p[23], (4.0/5.0))/pow(q2, (4.0/5.0));
+    const double q18 = 10.0*q17;
+    const double q19 = pow(p[4]*p[2] + p[5]*p[0] + p[5]*p[2], (4.0/5.0))/pow(p[8], (4.0/5.0));
+    const double q20 = q18*q19;
+    const double q21 = 100.0*p[20];
+    const double q22 = (1.0/p[3]);
+    const double q23 = sin(p[22]);
+    const double q24 = pow(p[4]*p[0] + p[4]*p[3] + p[5]*p[3], (4.0/5.0))/pow(p[9], (4.0/5.0));
+    const double q25 = q18*q24;
+    const double q26 = ((3.0/2.0))*p[6];
+    const double q27 = ((3.0/2.0))*p[7];
+    const double q28 = p[5]*q27;
+    const double q29 = p[4]*q26;
+    const double q30 = (p[4]*p[4]);
+    const double q31 = (p[5]*p[5]);
+    const double q32 = p[4]*q12;
+    const double q33 = p[5]*q12;
+    const double q34 = ((1.0/10.0))*q3;
+    const double q35 = ((1.0/10.0))*q17;
     w[24] = q0;
     w[25] = -p[23]*p[0];
     w[26] = -p[4];
     w[27] = -q1;
-    w[28] = q4;
-    w[29] = q5;
-    w[30] = -q4;
-    w[31] = -q5;
-    w[32] = -q6;
-    w[33] = q7;
-    w[34] = -q8;
-    w[35] = -q7;
-    w[36] = q8;
-    w[37] = q9;
+    w[28] = q6;
+    w[29] = q7;
+    w[30] = -q6;
+    w[31] = -q7;
+    w[32] = -q8;
+    w[33] = q10;
+    w[34] = -q11;
+    w[35] = -q10;
+    w[36] = q11;
+    w[37] = q12;
     w[38] = -p[5];
-    w[39] = -q10;
-    w[40] = q11;
-    w[41] = q12;
+    w[39] = -q13;
+    w[40] = q14;
+    w[41] = q15;
     w[42] = -p[23]*p[2];
     w[43] = -p[18];
-    w[44] = -p[20]*q13;
-    w[45] = q13;
+    w[44] = -p[20]*q16;
+    w[45] = q16;
     w[46] = -(1.0/100.0)*p[8];
-    w[47] = q15;
-    w[48] = q16;
-    w[49] = -q15;
-    w[50] = -q16;
+    w[47] = q20;
+    w[48] = q21;
+    w[49] = -q20;
+    w[50] = -q21;
     w[51] = q1;
-    w[52] = q17;
+    w[52] = q22;
     w[53] = -p[23]*p[3];
     w[54] = -p[19];
     w[55] = cos(p[22]);
-    w[56] = -q18;
+    w[56] = -q23;
     w[57] = -(1.0/100.0)*p[9];
-    w[58] = q19;
-    w[59] = q18;
-    w[60] = -q19;
-    w[61] = q6;
-    w[62] = -q20;
-    w[63] = -q21;
-    w[64] = -q22;
-    w[65] = q23;
-    w[66] = q0*q20;
-    w[67] = q0*q21;
-    w[68] = -q20*q24;
-    w[69] = -q21*q25;
-    w[70] = q24;
-    w[71] = q25;
-    w[72] = -q11;
-    w[73] = q10;
-    w[74] = -q20*q26;
-    w[75] = q21*q27;
-    w[76] = -q24;
-    w[77] = -q25;
-    w[78] = -q26;
-    w[79] = q27;
-    w[80] = q12*q20;
-    w[81] = -q23;
+    w[58] = q25;
+    w[59] = q23;
+    w[60] = -q25;
+    w[61] = q8;
+    w[62] = -q26;
+    w[63] = -q27;
+    w[64] = -q28;
+    w[65] = q29;
+    w[66] = q0*q26;
+    w[67] = q0*q27;
+    w[68] = -q26*q30;
+    w[69] = -q27*q31;
+    w[70] = q30;
+    w[71] = q31;
+    w[72] = -q14;
+    w[73] = q13;
+    w[74] = -q26*q32;
+    w[75] = q27*q33;
+    w[76] = -q30;
+    w[77] = -q31;
+    w[78] = -q32;
+    w[79] = q33;
+    w[80] = q15*q26;
+    w[81] = -q29;
     w[82] = -(5.0/4.0)*p[8];
-    w[83] = -p[4]*q12;
-    w[84] = q17*q21;
-    w[85] = q22;
+    w[83] = -p[4]*q15;
+    w[84] = q22*q27;
+    w[85] = q28;
     w[86] = -(5.0/4.0)*p[9];
-    w[87] = p[5]*q17;
+    w[87] = p[5]*q22;
+    w[88] = -q34*q5;
+    w[89] = -q34*q9;
+    w[90] = -q19*q35;
+    w[91] = -p[20];
+    w[92] = -q24*q35;
 }
 
 /* Right-hand side dy = f(t, y). */
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy)
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
+    (void)mode; (void)mismatch;
     const double x0 = cos(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[26]*x1 + y[4] - y[6];
-    const double x3 = x2*((x2 >= 0.0) ? w[14] : w[15]);
+    const double x3 = x2*(HC_REBOUND(0, x2) ? w[14] : w[15]);
     const double x4 = w[5]*x1 + y[4] - y[7];
-    const double x5 = x4*((x4 >= 0.0) ? w[16] : w[17]);
+    const double x5 = x4*(HC_REBOUND(1, x4) ? w[16] : w[17]);
     const double x6 = 100.0*y[0];
     const double x7 = -x6;
     const double x8 = 100.0*y[2];
@@ -133,8 +147,9 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac)
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac)
 {
+    (void)mode; (void)mismatch;
     const double x0 = 100.0*y[0];
     const double x1 = -x0;
     const double x2 = 100.0*y[2];
@@ -148,10 +163,10 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x10 = cos(y[1]);
     const double x11 = y[5]*x10;
     const double x12 = w[26]*x11 + y[4] - y[6];
-    const double x13 = ((x12 >= 0.0) ? w[14] : w[15]);
+    const double x13 = (HC_REBOUND(0, x12) ? w[14] : w[15]);
     const double x14 = w[26]*x13;
     const double x15 = w[5]*x11 + y[4] - y[7];
-    const double x16 = ((x15 >= 0.0) ? w[16] : w[17]);
+    const double x16 = (HC_REBOUND(1, x15) ? w[16] : w[17]);
     const double x17 = w[5]*x16;
     const double x18 = x10*x7;
     const double x19 = x10*x4;
@@ -159,8 +174,8 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x21 = x10*x16;
     const double x22 = x10*x13;
     const double x23 = w[38]*x21 + w[4]*x22;
-    const double x24 = x11*x3;
-    const double x25 = (x10*x10);
+    const double x24 = (x10*x10);
+    const double x25 = x11*x3;
     const double x26 = -x2;
     const double x27 = -x6;
     const double x28 = w[45]*t;
@@ -206,11 +221,11 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     jac[38] = w[24]*x13;
     jac[39] = w[24]*x16;
     jac[40] = w[37]*x20;
-    jac[41] = w[37]*(w[68]*x25*x4 + w[69]*x25*x7 + w[70]*x13*x24 + w[71]*x16*x24 + w[72]*x3*x4*(w[30] + w[31]*x3 + x0 + x26) + w[73]*x3*x7*(w[35] + w[36]*x3 + x0 + x27) + x12*x14*x3 + x15*x17*x3);
+    jac[41] = w[37]*(w[68]*x24*x4 + w[69]*x24*x7 + w[70]*x13*x25 + w[71]*x16*x25 + w[72]*x3*x4*(w[30] + w[31]*x3 + x0 + x26) + w[73]*x3*x7*(w[35] + w[36]*x3 + x0 + x27) + x12*x14*x3 + x15*x17*x3);
     jac[42] = w[74]*x19;
     jac[43] = w[75]*x18;
     jac[44] = w[37]*x23;
-    jac[45] = w[37]*(w[76]*x13*x25 + w[77]*x16*x25);
+    jac[45] = w[37]*(w[76]*x13*x24 + w[77]*x16*x24);
     jac[46] = w[78]*x22;
     jac[47] = w[79]*x21;
     jac[48] = w[80]*x4;
@@ -232,15 +247,16 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 }
 
 /* f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J. */
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
+    (void)mode; (void)mismatch;
     const double x0 = cos(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[26]*x1 + y[4] - y[6];
-    const double x3 = ((x2 >= 0.0) ? w[14] : w[15]);
+    const double x3 = (HC_REBOUND(0, x2) ? w[14] : w[15]);
     const double x4 = x2*x3;
     const double x5 = w[5]*x1 + y[4] - y[7];
-    const double x6 = ((x5 >= 0.0) ? w[16] : w[17]);
+    const double x6 = (HC_REBOUND(1, x5) ? w[16] : w[17]);
     const double x7 = x5*x6;
     const double x8 = 100.0*y[0];
     const double x9 = -x8;
@@ -323,6 +339,22 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
         dphi[6 * k + c] = J6_0 * phi[0 * k + c] + J6_1 * phi[1 * k + c] + J6_2 * phi[2 * k + c] + J6_4 * phi[4 * k + c] + J6_5 * phi[5 * k + c] + J6_6 * phi[6 * k + c];
         dphi[7 * k + c] = J7_0 * phi[0 * k + c] + J7_1 * phi[1 * k + c] + J7_3 * phi[3 * k + c] + J7_4 * phi[4 * k + c] + J7_5 * phi[5 * k + c] + J7_7 * phi[7 * k + c];
     }
+}
+
+/* Switching functions: g[0] damper front suspension damper; g[1] damper rear suspension damper; g[2] spring front suspension spring; g[3] spring rear suspension spring; g[4] spring front tyre spring; g[5] spring rear tyre spring. */
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
+{
+    (void)t; (void)y; (void)w; (void)g;
+    const double x0 = y[5]*cos(y[1]);
+    const double x1 = sin(y[1]);
+    const double x2 = w[45]*t;
+    const double x3 = sin(x2);
+    g[0] = w[26]*x0 + y[4] - y[6];
+    g[1] = w[5]*x0 + y[4] - y[7];
+    g[2] = w[26]*x1 + w[88] + y[0] - y[2];
+    g[3] = w[89] + w[5]*x1 + y[0] - y[3];
+    g[4] = w[90] + w[91]*x3 + y[2];
+    g[5] = w[91]*(w[55]*x3 + w[59]*cos(x2)) + w[92] + y[3];
 }
 
 /* Derived quantities: forcing_period, Delta_sf2, Delta_sr2, Delta_sf1, Delta_sr1. */

@@ -7,9 +7,27 @@
 #define MODEL_NAME "halfcar"
 #define MODEL_NSTATE 8
 #define MODEL_NPARAM 24
-#define MODEL_NWORK 88
+#define MODEL_NWORK 93
 #define MODEL_NDERIVED 5
 #define MODEL_JAC_NONZEROS 32
+#define MODEL_NSWITCH 6
+#define MODEL_NDAMPERS 2
+
+/* Damper branches (eq. (3)). With HC_PHYSICAL set in `mode` the sign of the relative
+ * velocity v decides (c_u for v >= 0). Otherwise bit i of `mode` says whether damper i is in
+ * rebound: the event-locating integrator freezes the branch within a step, and bit i of
+ * *mismatch records that some evaluation saw v on the other side of the frozen branch. */
+#ifndef HC_PHYSICAL
+#define HC_PHYSICAL (1u << 31)
+static inline int hc_rebound(unsigned mode, unsigned *mismatch, int i, double v)
+{
+    if (mode & HC_PHYSICAL) return v >= 0.0;
+    const int frozen = (int)((mode >> i) & 1u);
+    if ((v >= 0.0) != frozen) *mismatch |= 1u << i;
+    return frozen;
+}
+#endif
+#define HC_REBOUND(i, v) hc_rebound(mode, mismatch, (i), (v))
 
 /* State y[i]:
  *    0  x_b [m]
@@ -47,12 +65,21 @@
  *   22  alpha [rad] phase of the rear road input
  *   23  g [m/s^2] gravitational acceleration
  */
+/* Switching functions g[i] of model_switches:
+ *    0  damper front suspension damper
+ *    1  damper rear suspension damper
+ *    2  spring front suspension spring
+ *    3  spring rear suspension spring
+ *    4  spring front tyre spring
+ *    5  spring rear tyre spring
+ */
 /* Derived quantities out[i] of model_derived: forcing_period, Delta_sf2, Delta_sr2, Delta_sf1, Delta_sr1 */
 
 static void model_prepare(const double *restrict p, double *restrict w);
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy);
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac);
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy);
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac);
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_HALFCAR_H */

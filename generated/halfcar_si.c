@@ -87,20 +87,21 @@ static void model_prepare(const double *restrict p, double *restrict w)
 }
 
 /* Right-hand side dy = f(t, y). */
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy)
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
-    const double x0 = cos(y[1]);
-    const double x1 = y[5]*x0;
-    const double x2 = w[26]*x1 + y[4] - y[6];
-    const double x3 = x2*((x2 >= 0.0) ? w[14] : w[15]);
-    const double x4 = w[5]*x1 + y[4] - y[7];
-    const double x5 = x4*((x4 >= 0.0) ? w[16] : w[17]);
-    const double x6 = -y[0];
-    const double x7 = sin(y[1]);
-    const double x8 = -y[2];
-    const double x9 = (w[26]*x7 + w[29] + x8 + y[0])*sqrt(fabs(w[28] + w[4]*x7 + x6 + y[2]));
-    const double x10 = -y[3];
-    const double x11 = (w[33] + w[5]*x7 + x10 + y[0])*sqrt(fabs(w[31] + w[32]*x7 + x6 + y[3]));
+    (void)mode; (void)mismatch;
+    const double x0 = -y[0];
+    const double x1 = sin(y[1]);
+    const double x2 = -y[2];
+    const double x3 = (w[26]*x1 + w[29] + x2 + y[0])*sqrt(fabs(w[28] + w[4]*x1 + x0 + y[2]));
+    const double x4 = -y[3];
+    const double x5 = (w[33] + w[5]*x1 + x4 + y[0])*sqrt(fabs(w[31] + w[32]*x1 + x0 + y[3]));
+    const double x6 = cos(y[1]);
+    const double x7 = y[5]*x6;
+    const double x8 = w[26]*x7 + y[4] - y[6];
+    const double x9 = x8*(HC_REBOUND(0, x8) ? w[14] : w[15]);
+    const double x10 = w[5]*x7 + y[4] - y[7];
+    const double x11 = x10*(HC_REBOUND(1, x10) ? w[16] : w[17]);
     const double x12 = w[41]*t;
     const double x13 = cos(x12);
     const double x14 = sin(x12);
@@ -109,15 +110,16 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
     dy[1] = y[5];
     dy[2] = y[6];
     dy[3] = y[7];
-    dy[4] = w[24]*(w[25] + w[27]*x9 + w[30]*x11 - x3 - x5);
-    dy[5] = w[34]*(w[35]*x0*x9 + w[36]*x0*x11 + w[32]*x0*x5 + w[4]*x0*x3);
-    dy[6] = w[37]*(w[38] + w[39]*(w[40]*x13 + y[6]) + w[42]*(w[44] + w[45]*x14 + y[2])*sqrt(sqrt(fabs(w[20]*x14 + w[43] + x8))) + w[6]*x9 + x3);
-    dy[7] = w[46]*(w[47] + w[48]*(w[40]*(w[49]*x13 + w[50]*x14) + y[7]) + w[51]*(w[45]*x15 + w[54] + y[3])*sqrt(sqrt(fabs(w[20]*x15 + w[52] + x10))) + w[7]*x11 + x5);
+    dy[4] = w[24]*(w[25] + w[27]*x3 + w[30]*x5 - x11 - x9);
+    dy[5] = w[34]*(w[35]*x3*x6 + w[36]*x5*x6 + w[32]*x11*x6 + w[4]*x6*x9);
+    dy[6] = w[37]*(w[38] + w[39]*(w[40]*x13 + y[6]) + w[42]*(w[44] + w[45]*x14 + y[2])*sqrt(sqrt(fabs(w[20]*x14 + w[43] + x2))) + w[6]*x3 + x9);
+    dy[7] = w[46]*(w[47] + w[48]*(w[40]*(w[49]*x13 + w[50]*x14) + y[7]) + w[51]*(w[45]*x15 + w[54] + y[3])*sqrt(sqrt(fabs(w[20]*x15 + w[52] + x4))) + w[7]*x5 + x11);
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac)
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac)
 {
+    (void)mode; (void)mismatch;
     const double x0 = -y[0];
     const double x1 = sin(y[1]);
     const double x2 = w[4]*x1;
@@ -129,11 +131,11 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x8 = cos(y[1]);
     const double x9 = y[5]*x8;
     const double x10 = w[26]*x9 + y[4] - y[6];
-    const double x11 = ((x10 >= 0.0) ? w[14] : w[15]);
+    const double x11 = (HC_REBOUND(0, x10) ? w[14] : w[15]);
     const double x12 = w[26]*x1;
     const double x13 = x11*x12;
     const double x14 = w[5]*x9 + y[4] - y[7];
-    const double x15 = ((x14 >= 0.0) ? w[16] : w[17]);
+    const double x15 = (HC_REBOUND(1, x14) ? w[16] : w[17]);
     const double x16 = w[5]*x1;
     const double x17 = x15*x16;
     const double x18 = x6*x8;
@@ -215,85 +217,86 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 }
 
 /* f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J. */
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
-    const double x0 = cos(y[1]);
-    const double x1 = y[5]*x0;
-    const double x2 = w[26]*x1 + y[4] - y[6];
-    const double x3 = ((x2 >= 0.0) ? w[14] : w[15]);
-    const double x4 = x2*x3;
-    const double x5 = w[5]*x1 + y[4] - y[7];
-    const double x6 = ((x5 >= 0.0) ? w[16] : w[17]);
-    const double x7 = x5*x6;
-    const double x8 = -y[0];
-    const double x9 = sin(y[1]);
-    const double x10 = w[4]*x9;
-    const double x11 = sqrt(fabs(w[28] + x10 + x8 + y[2]));
-    const double x12 = -y[2];
-    const double x13 = w[26]*x9;
-    const double x14 = x11*(w[29] + x12 + x13 + y[0]);
-    const double x15 = w[32]*x9;
-    const double x16 = sqrt(fabs(w[31] + x15 + x8 + y[3]));
-    const double x17 = -y[3];
-    const double x18 = w[5]*x9;
-    const double x19 = x16*(w[33] + x17 + x18 + y[0]);
+    (void)mode; (void)mismatch;
+    const double x0 = -y[0];
+    const double x1 = sin(y[1]);
+    const double x2 = w[4]*x1;
+    const double x3 = sqrt(fabs(w[28] + x0 + x2 + y[2]));
+    const double x4 = -y[2];
+    const double x5 = w[26]*x1;
+    const double x6 = x3*(w[29] + x4 + x5 + y[0]);
+    const double x7 = w[32]*x1;
+    const double x8 = sqrt(fabs(w[31] + x0 + x7 + y[3]));
+    const double x9 = -y[3];
+    const double x10 = w[5]*x1;
+    const double x11 = x8*(w[33] + x10 + x9 + y[0]);
+    const double x12 = cos(y[1]);
+    const double x13 = y[5]*x12;
+    const double x14 = w[26]*x13 + y[4] - y[6];
+    const double x15 = (HC_REBOUND(0, x14) ? w[14] : w[15]);
+    const double x16 = x14*x15;
+    const double x17 = w[5]*x13 + y[4] - y[7];
+    const double x18 = (HC_REBOUND(1, x17) ? w[16] : w[17]);
+    const double x19 = x17*x18;
     const double x20 = w[41]*t;
     const double x21 = cos(x20);
     const double x22 = sin(x20);
-    const double x23 = sqrt(sqrt(fabs(w[20]*x22 + w[43] + x12)));
+    const double x23 = sqrt(sqrt(fabs(w[20]*x22 + w[43] + x4)));
     const double x24 = w[49]*x22 + w[53]*x21;
-    const double x25 = sqrt(sqrt(fabs(w[20]*x24 + w[52] + x17)));
-    const double x26 = w[37]*(w[39] - x3);
-    const double x27 = w[46]*(w[48] - x6);
-    const double x28 = w[24]*(-x3 - x6);
-    const double x29 = (x0*x0);
-    const double x30 = w[34]*(w[69]*x29*x3 + w[70]*x29*x6);
-    const double x31 = w[55]*x11;
-    const double x32 = w[56]*x16;
-    const double x33 = y[5]*x3;
-    const double x34 = y[5]*x6;
-    const double x35 = x0*x16;
-    const double x36 = x0*x11;
+    const double x25 = sqrt(sqrt(fabs(w[20]*x24 + w[52] + x9)));
+    const double x26 = w[37]*(w[39] - x15);
+    const double x27 = w[46]*(w[48] - x18);
+    const double x28 = w[24]*(-x15 - x18);
+    const double x29 = (x12*x12);
+    const double x30 = w[34]*(w[69]*x15*x29 + w[70]*x18*x29);
+    const double x31 = w[55]*x3;
+    const double x32 = w[56]*x8;
+    const double x33 = y[5]*x15;
+    const double x34 = y[5]*x18;
+    const double x35 = x12*x8;
+    const double x36 = x12*x3;
     const double x37 = w[57]*x35 + w[58]*x36;
-    const double x38 = x0*x6;
-    const double x39 = x0*x3;
+    const double x38 = x12*x18;
+    const double x39 = x12*x15;
     const double x40 = w[32]*x38 + w[4]*x39;
-    const double x41 = x1*x9;
+    const double x41 = x1*x13;
     dy[0] = y[4];
     dy[1] = y[5];
     dy[2] = y[6];
     dy[3] = y[7];
-    dy[4] = w[24]*(w[25] + w[27]*x14 + w[30]*x19 - x4 - x7);
-    dy[5] = w[34]*(w[35]*x0*x14 + w[36]*x0*x19 + w[32]*x0*x7 + w[4]*x0*x4);
-    dy[6] = w[37]*(w[38] + w[39]*(w[40]*x21 + y[6]) + w[42]*x23*(w[44] + w[45]*x22 + y[2]) + w[6]*x14 + x4);
-    dy[7] = w[46]*(w[47] + w[48]*(w[40]*(w[49]*x21 + w[50]*x22) + y[7]) + w[51]*x25*(w[45]*x24 + w[54] + y[3]) + w[7]*x19 + x7);
+    dy[4] = w[24]*(w[25] + w[27]*x6 + w[30]*x11 - x16 - x19);
+    dy[5] = w[34]*(w[35]*x12*x6 + w[36]*x11*x12 + w[32]*x12*x19 + w[4]*x12*x16);
+    dy[6] = w[37]*(w[38] + w[39]*(w[40]*x21 + y[6]) + w[42]*x23*(w[44] + w[45]*x22 + y[2]) + w[6]*x6 + x16);
+    dy[7] = w[46]*(w[47] + w[48]*(w[40]*(w[49]*x21 + w[50]*x22) + y[7]) + w[51]*x25*(w[45]*x24 + w[54] + y[3]) + w[7]*x11 + x19);
     *trace = x26 + x27 + x28 + x30;
     const double J4_0 = w[24]*(x31 + x32);
-    const double J4_1 = w[24]*(x13*x33 + x18*x34 + x37);
-    const double J4_2 = w[59]*x11;
-    const double J4_3 = w[60]*x16;
+    const double J4_1 = w[24]*(x10*x34 + x33*x5 + x37);
+    const double J4_2 = w[59]*x3;
+    const double J4_3 = w[60]*x8;
     const double J4_4 = x28;
     const double J4_5 = w[24]*x40;
-    const double J4_6 = w[24]*x3;
-    const double J4_7 = w[24]*x6;
+    const double J4_6 = w[24]*x15;
+    const double J4_7 = w[24]*x18;
     const double J5_0 = w[34]*x37;
-    const double J5_1 = w[34]*(w[61]*x11*x29 + w[62]*x16*x29 + w[63]*x3*x41 + w[64]*x41*x6 + w[65]*x19*x9 + w[66]*x14*x9 + x13*x4 + x18*x7);
+    const double J5_1 = w[34]*(w[61]*x29*x3 + w[62]*x29*x8 + w[63]*x15*x41 + w[64]*x18*x41 + w[65]*x1*x11 + w[66]*x1*x6 + x10*x19 + x16*x5);
     const double J5_2 = w[67]*x36;
     const double J5_3 = w[68]*x35;
     const double J5_4 = w[34]*x40;
     const double J5_5 = x30;
     const double J5_6 = w[71]*x39;
     const double J5_7 = w[72]*x38;
-    const double J6_0 = w[73]*x11;
-    const double J6_1 = w[37]*(w[74]*x36 + x10*x33);
+    const double J6_0 = w[73]*x3;
+    const double J6_1 = w[37]*(w[74]*x36 + x2*x33);
     const double J6_2 = w[37]*(w[75]*x23 + x31);
-    const double J6_4 = w[37]*x3;
+    const double J6_4 = w[37]*x15;
     const double J6_5 = w[76]*x39;
     const double J6_6 = x26;
-    const double J7_0 = w[77]*x16;
-    const double J7_1 = w[46]*(w[78]*x35 + x15*x34);
+    const double J7_0 = w[77]*x8;
+    const double J7_1 = w[46]*(w[78]*x35 + x34*x7);
     const double J7_3 = w[46]*(w[79]*x25 + x32);
-    const double J7_4 = w[46]*x6;
+    const double J7_4 = w[46]*x18;
     const double J7_5 = w[80]*x38;
     const double J7_7 = x27;
     for (int c = 0; c < k; ++c) {
@@ -306,6 +309,22 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
         dphi[6 * k + c] = J6_0 * phi[0 * k + c] + J6_1 * phi[1 * k + c] + J6_2 * phi[2 * k + c] + J6_4 * phi[4 * k + c] + J6_5 * phi[5 * k + c] + J6_6 * phi[6 * k + c];
         dphi[7 * k + c] = J7_0 * phi[0 * k + c] + J7_1 * phi[1 * k + c] + J7_3 * phi[3 * k + c] + J7_4 * phi[4 * k + c] + J7_5 * phi[5 * k + c] + J7_7 * phi[7 * k + c];
     }
+}
+
+/* Switching functions: g[0] damper front suspension damper; g[1] damper rear suspension damper; g[2] spring front suspension spring; g[3] spring rear suspension spring; g[4] spring front tyre spring; g[5] spring rear tyre spring. */
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
+{
+    (void)t; (void)y; (void)w; (void)g;
+    const double x0 = y[5]*cos(y[1]);
+    const double x1 = sin(y[1]);
+    const double x2 = w[41]*t;
+    const double x3 = sin(x2);
+    g[0] = w[26]*x0 + y[4] - y[6];
+    g[1] = w[5]*x0 + y[4] - y[7];
+    g[2] = w[26]*x1 + w[29] + y[0] - y[2];
+    g[3] = w[33] + w[5]*x1 + y[0] - y[3];
+    g[4] = w[44] + w[45]*x3 + y[2];
+    g[5] = w[45]*(w[49]*x3 + w[53]*cos(x2)) + w[54] + y[3];
 }
 
 /* Derived quantities: forcing_period, Delta_sf2, Delta_sr2, Delta_sf1, Delta_sr1. */

@@ -40,13 +40,17 @@ static void model_prepare(const double *restrict p, double *restrict w)
     w[33] = q4*q8;
     w[34] = -q8;
     w[35] = -p[3]*p[5];
+    w[36] = -(1.0/100.0)*q3;
+    w[37] = -(1.0/100.0)*q6;
+    w[38] = -p[9];
 }
 
 /* Right-hand side dy = f(t, y). */
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy)
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
+    (void)mode; (void)mismatch;
     const double x0 = y[2] - y[3];
-    const double x1 = x0*((x0 >= 0.0) ? w[6] : w[7]);
+    const double x1 = x0*(HC_REBOUND(0, x0) ? w[6] : w[7]);
     const double x2 = 100.0*y[0];
     const double x3 = 100.0*y[1];
     const double x4 = -x3;
@@ -60,11 +64,12 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac)
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac)
 {
+    (void)mode; (void)mismatch;
     const double x0 = 100.0*y[1];
     const double x1 = pow(fabs(w[15] + x0 - 100.0*y[0]), w[16]);
-    const double x2 = ((y[2] - y[3] >= 0.0) ? w[6] : w[7]);
+    const double x2 = (HC_REBOUND(0, y[2] - y[3]) ? w[6] : w[7]);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -84,10 +89,11 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 }
 
 /* f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J. */
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
+    (void)mode; (void)mismatch;
     const double x0 = y[2] - y[3];
-    const double x1 = ((x0 >= 0.0) ? w[6] : w[7]);
+    const double x1 = (HC_REBOUND(0, x0) ? w[6] : w[7]);
     const double x2 = x0*x1;
     const double x3 = 100.0*y[0];
     const double x4 = 100.0*y[1];
@@ -118,6 +124,15 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
         dphi[2 * k + c] = J2_0 * phi[0 * k + c] + J2_1 * phi[1 * k + c] + J2_2 * phi[2 * k + c] + J2_3 * phi[3 * k + c];
         dphi[3 * k + c] = J3_0 * phi[0 * k + c] + J3_1 * phi[1 * k + c] + J3_2 * phi[2 * k + c] + J3_3 * phi[3 * k + c];
     }
+}
+
+/* Switching functions: g[0] damper suspension damper; g[1] spring suspension spring; g[2] spring tyre spring. */
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
+{
+    (void)t; (void)y; (void)w; (void)g;
+    g[0] = y[2] - y[3];
+    g[1] = w[36] + y[0] - y[1];
+    g[2] = w[37] + w[38]*sin(w[22]*t) + y[1];
 }
 
 /* Derived quantities: forcing_period, Delta_s, Delta_t. */

@@ -7,9 +7,27 @@
 #define MODEL_NAME "quarter_car"
 #define MODEL_NSTATE 4
 #define MODEL_NPARAM 12
-#define MODEL_NWORK 36
+#define MODEL_NWORK 39
 #define MODEL_NDERIVED 3
 #define MODEL_JAC_NONZEROS 10
+#define MODEL_NSWITCH 3
+#define MODEL_NDAMPERS 1
+
+/* Damper branches (eq. (3)). With HC_PHYSICAL set in `mode` the sign of the relative
+ * velocity v decides (c_u for v >= 0). Otherwise bit i of `mode` says whether damper i is in
+ * rebound: the event-locating integrator freezes the branch within a step, and bit i of
+ * *mismatch records that some evaluation saw v on the other side of the frozen branch. */
+#ifndef HC_PHYSICAL
+#define HC_PHYSICAL (1u << 31)
+static inline int hc_rebound(unsigned mode, unsigned *mismatch, int i, double v)
+{
+    if (mode & HC_PHYSICAL) return v >= 0.0;
+    const int frozen = (int)((mode >> i) & 1u);
+    if ((v >= 0.0) != frozen) *mismatch |= 1u << i;
+    return frozen;
+}
+#endif
+#define HC_REBOUND(i, v) hc_rebound(mode, mismatch, (i), (v))
 
 /* State y[i]:
  *    0  x_s [m]
@@ -31,12 +49,18 @@
  *   10  f [Hz] road frequency
  *   11  g [m/s^2] gravitational acceleration
  */
+/* Switching functions g[i] of model_switches:
+ *    0  damper suspension damper
+ *    1  spring suspension spring
+ *    2  spring tyre spring
+ */
 /* Derived quantities out[i] of model_derived: forcing_period, Delta_s, Delta_t */
 
 static void model_prepare(const double *restrict p, double *restrict w);
-static inline void model_rhs(double t, const double *restrict y, const double *restrict w, double *restrict dy);
-static inline void model_jac(double t, const double *restrict y, const double *restrict w, double *restrict jac);
-static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy);
+static inline void model_jac(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict jac);
+static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace);
+static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_QUARTER_CAR_H */

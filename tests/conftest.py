@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from analysis import load_model
-from derivation.functions import to_sign_abs
+from derivation.functions import to_elementary
 from derivation.lagrange import derive
 from derivation.models import builtin_spec
 from derivation.spec import t
@@ -39,15 +39,15 @@ class SymbolicReference:
         self.spec = spec
         deflections = static_deflections(spec)
         args = [t, *eom.state, *spec.parameter_symbols]
-        rhs = [to_sign_abs(sp.sympify(r).subs(deflections)) for r in eom.rhs]
+        rhs = [to_elementary(sp.sympify(r).subs(deflections)) for r in eom.rhs]
         jac = sp.Matrix([sp.sympify(r).subs(deflections) for r in eom.rhs]).jacobian(eom.state)
         self._rhs = sp.lambdify(args, rhs, modules="numpy")
-        self._jac = sp.lambdify(args, to_sign_abs(jac), modules="numpy")
+        self._jac = sp.lambdify(args, to_elementary(jac), modules="numpy")
         # Each additive term of each force, to measure "the largest term".
         n = len(eom.q)
         self._terms = [
             [
-                sp.lambdify(args, to_sign_abs(term.subs(deflections)) / eom.mass_matrix[i, i], modules="numpy")
+                sp.lambdify(args, to_elementary(term.subs(deflections)) / eom.mass_matrix[i, i], modules="numpy")
                 for term in sp.Add.make_args(sp.expand(eom.forces[i]))
             ]
             for i in range(n)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derivation.functions import spow, spring_energy, to_sign_abs
+from derivation.functions import spow, spring_energy, to_elementary
 from derivation.lagrange import time_derivative
 from derivation.spec import t
 
@@ -18,7 +18,7 @@ def sym(eom, name):
 
 
 def assert_same(a, b):
-    assert sp.expand(to_sign_abs(a) - to_sign_abs(b)) == 0, sp.expand(to_sign_abs(a) - to_sign_abs(b))
+    assert sp.expand(to_elementary(a) - to_elementary(b)) == 0, sp.expand(to_elementary(a) - to_elementary(b))
 
 
 def test_quarter_car_matches_hand_derivation(eoms):
@@ -74,7 +74,7 @@ def test_spring_functions_have_the_stated_derivatives():
     # and they agree with the sign/Abs forms away from zero
     for value in (-0.7, 0.3, 2.5):
         for expo in (1, 1.25, 1.5, 3):
-            a = float(to_sign_abs(spow(d, n)).subs({d: value, n: expo}))
+            a = float(to_elementary(spow(d, n)).subs({d: value, n: expo}))
             assert abs(a - (1 if value > 0 else -1) * abs(value) ** expo) < 1e-15
 
 

@@ -50,6 +50,6 @@ def test_proof_fails_for_a_wrong_derivation(eoms):
 def test_the_readings_differ(eoms):
     """The cm and SI readings of eq. (1) are different equations, not a relabelling."""
     cm, si = eoms["halfcar"], eoms["halfcar_si"]
-    from derivation.functions import to_sign_abs
+    from derivation.functions import to_elementary
 
-    assert sp.expand(to_sign_abs(cm.forces[0]) - to_sign_abs(si.forces[0])) != 0
+    assert sp.expand(to_elementary(cm.forces[0]) - to_elementary(si.forces[0])) != 0

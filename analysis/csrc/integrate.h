@@ -25,6 +25,8 @@ typedef struct {
     double h;              /* in: first step (DOP853, 0 = automatic) or the step (RK4); out: last step */
     double h_max;          /* DOP853 step limit (0 = none) */
     long max_steps;        /* budget of attempted steps (0 = none) */
+    int events;            /* DOP853: 1 = locate the model's switching surfaces (damper branches,
+                              spring zero crossings) and end steps on them; 0 = step through them */
 
     /* --- samples on a uniform grid t_i = sample_t0 + i sample_dt, i < sample_n ---- */
     double sample_t0, sample_dt;
@@ -50,18 +52,20 @@ typedef struct {
 
     /* --- outcome -------------------------------------------------------------- */
     double t;              /* time reached (the failure time when status != HC_OK) */
-    long n_accepted, n_rejected, n_rhs;
+    long n_accepted, n_rejected, n_rhs, n_events;
 } hc_run;
 
 int hc_nstate(void);
 int hc_nparam(void);
 int hc_nwork(void);
 int hc_nderived(void);
+int hc_nswitch(void);
 void hc_prepare(const double *p, double *w);
 void hc_rhs(double t, const double *y, const double *w, double *dy);
 void hc_jac(double t, const double *y, const double *w, double *jac);
 void hc_rhs_jmul(double t, const double *y, const double *w, int k, const double *phi,
                  double *dy, double *dphi, double *trace);
+void hc_switches(double t, const double *y, const double *w, double *g);
 void hc_derived(const double *p, double *out);
 /* Integrate from (t0, y) to t_end; y is overwritten with the final (or last good) state. */
 int hc_integrate(hc_run *run, const double *w, double t0, double *y, double t_end);
