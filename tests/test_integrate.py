@@ -168,3 +168,46 @@ def test_running_maximum_over_a_window(halfcar):
     grid = Grid(10 * period, period / 100, 501)
     seg = run_segment(halfcar, w, 0.0, np.zeros(8), 15 * period, Solver(), period=period, samples=grid, maxgrid=grid)
     assert np.allclose(seg.maxabs, np.abs(seg.samples).max(axis=0), rtol=0, atol=0)
+
+
+def test_dop853_tableau_matches_scipy():
+    """Our C tableau (typed from Hairer-Norsett-Wanner) against SciPy's independent copy."""
+    from pathlib import Path
+
+    from scipy.integrate._ivp import dop853_coefficients as ref
+
+    text = (Path(__file__).parents[1] / "analysis" / "csrc" / "dop853_tableau.h").read_text()
+
+    def array(name):
+        body = re.search(rf"{name}(?:\[\d+\])+ = \{{(.*?)\}};", text, re.S).group(1)
+        return np.array([float(v) for v in re.findall(r"[-+]?\d[\d.]*(?:e[-+]?\d+)?", body)])
+
+    assert np.array_equal(array("DOP_C"), ref.C)
+    assert np.array_equal(array("DOP_A").reshape(16, 16), ref.A)
+    assert np.array_equal(array("DOP_B"), ref.B)
+    assert np.array_equal(array("DOP_E3"), ref.E3)
+    assert np.array_equal(array("DOP_E5"), ref.E5)
+    assert np.array_equal(array("DOP_D").reshape(4, 16), ref.D)
+
+
+def test_switching_functions_are_the_damper_velocities_and_spring_deformations(halfcar):
+    """g = (v_f2, v_r2, D_bf2, D_br2, D_f1, D_r1), computed independently from the paper's definitions."""
+    p = halfcar.default_params()
+    d = halfcar.derived(p)
+    w = halfcar.work(p)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        time = rng.uniform(0, 5)
+        x_b, th, x_f, x_r, vb, om, vf, vr = y = rng.uniform(-0.1, 0.1, 8)
+        g = np.empty(halfcar.lib.hc_nswitch())
+        halfcar.lib.hc_switches(time, halfcar.ptr(y), halfcar.ptr(w), halfcar.ptr(g))
+        road = 2 * np.pi * p["f"] * time
+        expected = [
+            vb - vf - p["l_f"] * om * np.cos(th),
+            vb - vr + p["l_r"] * om * np.cos(th),
+            x_b - d["Delta_sf2"] - x_f - p["l_f"] * np.sin(th),
+            x_b - d["Delta_sr2"] - x_r + p["l_r"] * np.sin(th),
+            x_f - d["Delta_sf1"] - p["A"] * np.sin(road),
+            x_r - d["Delta_sr1"] - p["A"] * np.sin(road + p["alpha"]),
+        ]
+        assert g == pytest.approx(expected, abs=1e-14)
