@@ -36,7 +36,7 @@ def derive(session: nox.Session) -> None:
 @nox.session
 def tests(session: nox.Session) -> None:
     """The test suite (pytest exit code 5, no tests selected, counts as success)."""
-    session.install("-e", ".[test]", SYMPY)
+    session.install("-e", ".[test,dask]", SYMPY)
     session.run("pytest", *session.posargs, success_codes=[0, 5])
 
 

@@ -1,0 +1,372 @@
+"""The paper's studies (Section 3): sweeps and runs that produce tidy tables.
+
+Each study is data (a :class:`~analysis.sweeps.Sweep` or
+:class:`~analysis.sweeps.Continuation`, or a protocol for a single run) and a
+function that runs it and returns tables; :mod:`analysis.paper` writes them
+with sidecars and draws the figures. Protocols (DESIGN.md section 5):
+
+* Fig. 3, frequency response: f stepped by 0.01 Hz over (0, 6] Hz up and
+  down, each step starting from the previous end state; amplitude = max |x|
+  of each coordinate over the measured part of the dwell. The road phase is
+  continuous across steps: each dwell is a whole number of periods, so the road
+  is back at zero when the frequency changes, and the next step restarts its
+  clock there. The dwell is counted in periods and bounded in seconds at the
+  low-frequency end (see :class:`Dwell`).
+* Figs. 4-6, bifurcation diagrams: theta at the Poincare section t = kT versus a
+  parameter, 1440 periods from zero initial conditions, the last 250 kept. The
+  largest Lyapunov exponent of the same kept window (one tangent vector riding
+  on the same trajectory) comes with every point.
+* Fig. 7, time histories after 1600 discarded cycles; Fig. 8, Poincare maps of
+  4300 points after the same transient.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .integrate import Grid, Solver, Tangent, initial_state, run_segment
+from .lyapunov import _batch_stderr, lyapunov_spectrum
+from .model import Model
+from .sweeps import Continuation, Sweep
+
+COORDINATES = ("x_b", "theta", "x_f", "x_r")
+#: Tolerances of the sweep studies (Figs. 3-6): ten times tighter than the paper's 1e-6;
+#: the convergence study shows their statistics at the noise floor and periodic points to 1e-7.
+SWEEP_SOLVER = Solver("dop853", 1e-7, 1e-9)
+
+
+def coordinates(model: Model) -> tuple[str, ...]:
+    n = model.n_state // 2
+    return tuple(model.state_names[:n])
+
+
+def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float = 1e-3) -> int:
+    """Smallest n with y(k + n) = y(k) for every k (to ``rtol`` of the largest |y|), or 0 if none.
+
+    ``samples`` are consecutive strobe states (rows). The default tolerance is
+    plotting resolution: periodic orbits here attract slowly (exponents down to
+    -0.02 1/s), so after the 1190 transient periods of Figs. 4-6 a periodic
+    section has settled to about 1e-3, not to the integration error.
+    """
+    samples = np.asarray(samples, dtype=float)
+    n_rows = len(samples)
+    if n_rows < 2 or not np.all(np.isfinite(samples)):
+        return 0
+    scale = np.abs(samples).max(axis=0) + 1e-12
+    limit = max_period if max_period is not None else n_rows // 2
+    for n in range(1, min(limit, n_rows - 1) + 1):
+        if np.all(np.abs(samples[n:] - samples[:-n]) <= rtol * scale):
+            return n
+    return 0
+
+
+def classify(period: int, lambda1: float, stderr: float) -> str:
+    """Motion at a parameter value: period-n, chaotic (lambda_1 > 3 s.e.), or neither resolved."""
+    if period > 0:
+        return f"period-{period}"
+    if np.isfinite(lambda1) and lambda1 > 3 * stderr:
+        return "chaotic"
+    return "quasi-periodic or long period"
+
+
+# --------------------------------------------------------------------- bifurcation
+
+
+def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[str, Any]) -> pd.DataFrame:
+    """Strobe states of the last ``keep`` of ``periods`` periods (zero start), with lambda_1 of that window."""
+    n, keep = int(protocol["periods"]), int(protocol["keep"])
+    solver = Solver(**protocol["solver"])
+    w = model.work(params)
+    period = model.forcing_period(params)
+    first = n - keep
+    y = initial_state(model, protocol.get("y0"))
+    t, h = 0.0, 0.0
+    if first > 0:
+        seg = run_segment(model, w, 0.0, y, first * period, solver, period=period)
+        y, t, h = seg.y, seg.t, seg.h
+    tangent = None
+    if protocol.get("lyapunov", True):
+        phi = np.zeros((model.n_state, 1))
+        phi[0, 0] = 1.0
+        tangent = Tangent(phi=phi, qr_t0=t, qr_dt=period, history=np.zeros((keep + 16, 2)))
+    grid = Grid((first + 1) * period, period, keep)
+    seg = run_segment(model, w, t, y, n * period, solver, period=period, samples=grid, tangent=tangent, h=h)
+    frame = pd.DataFrame(seg.samples, columns=list(model.state_names))
+    frame.insert(0, "period", np.arange(first + 1, n + 1))
+    if tangent is not None:
+        rows = tangent.history[: tangent.n_history]
+        frame["lambda1"] = tangent.log_r[0] / (keep * period)
+        frame["lambda1_stderr"] = _batch_stderr(rows[:, 0], rows[:, 1:], 10)[0]
+    return frame
+
+
+def bifurcation(
+    model: Model,
+    base: Mapping[str, float] | None,
+    param: str,
+    values: Sequence[float],
+    *,
+    periods: int = 1440,
+    keep: int = 250,
+    lyapunov: bool = True,
+    solver: Solver = SWEEP_SOLVER,
+    name: str | None = None,
+) -> Sweep:
+    """Figs. 4-6: a bifurcation diagram over ``param`` as a sweep (data)."""
+    if param not in model.parameters:
+        raise KeyError(f"model {model.name!r} has no parameter {param!r}")
+    if not 1 <= keep <= periods:
+        raise ValueError(f"keep={keep} must be in 1..periods ({periods})")
+    protocol = {
+        "periods": int(periods),
+        "keep": int(keep),
+        "lyapunov": bool(lyapunov),
+        "solver": solver.as_dict(),
+        "y0": None,
+    }
+    return Sweep(
+        name or f"bifurcation_{param}",
+        model,
+        model.params(base),
+        {param: tuple(map(float, values))},
+        bifurcation_point,
+        protocol,
+    )
+
+
+def split_bifurcation(frame: pd.DataFrame, param: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The sweep's rows -> (section table ``param, value, period, states``, per-value lambda_1 table)."""
+    states = [c for c in frame.columns if c not in (param, "period", "lambda1", "lambda1_stderr", "status", "message")]
+    section = frame[[param, "period", *states, "status", "message"]].rename(columns={param: "value"})
+    section.insert(0, "param", param)
+    section["period"] = section["period"].astype("Int64")
+    lam_cols = [c for c in ("lambda1", "lambda1_stderr") if c in frame]
+    per_value = frame.groupby(param, sort=False).agg(
+        {**{c: "first" for c in lam_cols}, "status": "first", "message": "first"}
+    )
+    per_value = per_value.reset_index().rename(columns={param: "value"})
+    per_value.insert(0, "param", param)
+    grouped = frame.groupby(param, sort=False)[states]
+    spread = grouped.max() - grouped.min()
+    per_value["section_spread"] = spread.max(axis=1).to_numpy()
+    periods = frame.groupby(param, sort=False)[states].apply(lambda g: period_of(g.to_numpy()))
+    per_value["period_n"] = periods.to_numpy()
+    if "lambda1" in per_value:
+        per_value["motion"] = [
+            classify(int(n), lam, se) if status == "ok" else "failed"
+            for n, lam, se, status in zip(
+                per_value["period_n"], per_value["lambda1"], per_value["lambda1_stderr"], per_value["status"]
+            )
+        ]
+    return section.reset_index(drop=True), per_value
+
+
+# ----------------------------------------------------------- frequency response
+
+
+@dataclass(frozen=True)
+class Dwell:
+    """How long each frequency step lasts: periods, bounded in seconds at low frequency.
+
+    Above ``f_floor`` a step integrates ``transient_periods`` periods and then
+    measures max |x| over ``measure_periods`` periods. Below ``f_floor``, where
+    the response is quasi-static (the first natural frequency is 1.88 Hz) and a
+    period-counted dwell would cost thousands of seconds, the dwell lasts as many
+    seconds as at ``f_floor`` (at least one period each).
+
+    Default: 100 periods a step (80 + 20). The dwell study of ``halfcar paper``
+    (50, 100, 200, 400 periods) finds the up-sweep jumps at 3.77-3.79, 4.21,
+    4.89-4.90 and 5.42-5.43 Hz and the down-sweep ones at 5.40, 4.75-4.78,
+    3.81, 3.26-3.27, 3.17-3.18 and 2.29-2.30 Hz for every dwell from 100 on; at
+    50 they move by up to 0.03 Hz and the main jump smears over three steps.
+    """
+
+    transient_periods: int = 80
+    measure_periods: int = 20
+    f_floor: float = 1.0
+    samples_per_period: int = 64
+
+    def periods(self, period: float) -> tuple[int, int]:
+        scale = min(1.0, 1.0 / (period * self.f_floor))
+        transient = max(1, math.floor(self.transient_periods * scale))
+        measure = max(1, math.floor(self.measure_periods * scale))
+        return transient, measure
+
+
+def frequency_response_step(
+    model: Model, params: dict[str, float], protocol: Mapping[str, Any], carried: Any
+) -> tuple[pd.DataFrame, Any]:
+    """One frequency: dwell from the carried state; max |x| and strobe spread over the measured periods."""
+    dwell = Dwell(**protocol["dwell"])
+    solver = Solver(**protocol["solver"])
+    w = model.work(params)
+    period = model.forcing_period(params)
+    n_tr, n_meas = dwell.periods(period)
+    y = np.zeros(model.n_state) if carried is None else np.array(carried["y"], dtype=float)
+    h = 0.0 if carried is None else float(carried["h"]) * 0.5
+    coords = coordinates(model)
+    seg = run_segment(model, w, 0.0, y, n_tr * period, solver, period=period, h=h)
+    maxgrid = Grid(n_tr * period, period / dwell.samples_per_period, n_meas * dwell.samples_per_period + 1)
+    strobe = Grid(n_tr * period, period, n_meas + 1)
+    seg2 = run_segment(
+        model,
+        w,
+        seg.t,
+        seg.y,
+        (n_tr + n_meas) * period,
+        solver,
+        period=period,
+        samples=strobe,
+        maxgrid=maxgrid,
+        h=seg.h,
+    )
+    spread = seg2.samples.max(axis=0) - seg2.samples.min(axis=0)
+    frame = pd.DataFrame(
+        {
+            "coordinate": list(coords),
+            "max_abs": seg2.maxabs[: len(coords)],
+            "strobe_spread": spread[: len(coords)],
+            "transient_periods": n_tr,
+            "measure_periods": n_meas,
+        }
+    )
+    return frame, {"y": seg2.y.tolist(), "h": seg2.h}
+
+
+def frequency_values(f_start: float, f_stop: float, f_step: float) -> tuple[float, ...]:
+    if not (f_start > 0 and f_stop > f_start and f_step > 0):
+        raise ValueError(f"frequencies: need 0 < f_start < f_stop and f_step > 0, got {f_start}, {f_stop}, {f_step}")
+    n = round((f_stop - f_start) / f_step) + 1
+    return tuple(round(f_start + i * f_step, 10) for i in range(n))
+
+
+def frequency_response(
+    model: Model,
+    base: Mapping[str, float] | None,
+    *,
+    f_start: float = 0.01,
+    f_stop: float = 6.0,
+    f_step: float = 0.01,
+    dwell: Dwell = Dwell(),
+    solver: Solver = SWEEP_SOLVER,
+    name: str = "frequency_response",
+) -> Continuation:
+    """Fig. 3: the up and down sweeps as one continuation (two branches)."""
+    values = frequency_values(f_start, f_stop, f_step)
+    protocol = {
+        "dwell": asdict(dwell),
+        "solver": solver.as_dict(),
+        "f_start": f_start,
+        "f_stop": f_stop,
+        "f_step": f_step,
+    }
+    branches = {"up": values, "down": tuple(reversed(values))}
+    return Continuation(name, model, model.params(base), "f", branches, frequency_response_step, protocol)
+
+
+def detect_jumps(table: pd.DataFrame, *, ratio: float = 1.4, persistence: float = 1.3) -> pd.DataFrame:
+    """Jumps in the frequency response, scale-free.
+
+    A jump between consecutive steps i and i+1 is an amplitude ratio above
+    ``ratio`` that persists: the amplitudes one step further out on either side
+    (i-1 and i+2) still differ by more than ``persistence`` in the same
+    direction. Chaotic bands, whose amplitude fluctuates from step to step
+    without settling, do not count.
+    """
+    rows = []
+    ok = table[table["status"] == "ok"]
+    for (sweep, coord), group in ok.groupby(["sweep", "coordinate"], sort=False):
+        amp = np.log(np.maximum(group["max_abs"].to_numpy(dtype=float), 1e-300))
+        f = group["f"].to_numpy()
+        for i in range(len(amp) - 1):
+            step = amp[i + 1] - amp[i]
+            if abs(step) <= math.log(ratio):
+                continue
+            before, after = amp[max(i - 1, 0)], amp[min(i + 2, len(amp) - 1)]
+            if np.sign(after - before) != np.sign(step) or abs(after - before) <= math.log(persistence):
+                continue
+            rows.append(
+                {
+                    "sweep": sweep,
+                    "coordinate": coord,
+                    "f_before": f[i],
+                    "f_after": f[i + 1],
+                    "amplitude_before": math.exp(amp[i]),
+                    "amplitude_after": math.exp(amp[i + 1]),
+                }
+            )
+    return pd.DataFrame(
+        rows, columns=["sweep", "coordinate", "f_before", "f_after", "amplitude_before", "amplitude_after"]
+    )
+
+
+# ------------------------------------------------------------------ single runs
+
+
+def time_history(
+    model: Model,
+    params: Mapping[str, float] | None,
+    *,
+    discard_periods: int = 1600,
+    duration: float = 10.0,
+    dt: float | None = None,
+    solver: Solver = Solver(),
+) -> pd.DataFrame:
+    """Fig. 7: the motion after ``discard_periods`` cycles, sampled every ``dt`` (default T/50)."""
+    p = model.params(params)
+    w = model.work(p)
+    period = model.forcing_period(p)
+    step = period / 50 if dt is None else float(dt)
+    t0 = discard_periods * period
+    seg = run_segment(model, w, 0.0, np.zeros(model.n_state), t0, solver, period=period)
+    n = math.floor(duration / step + 1e-9) + 1
+    seg2 = run_segment(
+        model, w, t0, seg.y, t0 + (n - 1) * step, solver, period=period, samples=Grid(t0, step, n), h=seg.h
+    )
+    frame = pd.DataFrame(seg2.samples, columns=list(model.state_names))
+    frame.insert(0, "t", t0 + step * np.arange(len(frame)))
+    return frame
+
+
+def poincare_map(
+    model: Model,
+    params: Mapping[str, float] | None,
+    *,
+    discard_periods: int = 1600,
+    points: int = 4300,
+    solver: Solver = Solver(),
+) -> pd.DataFrame:
+    """Fig. 8: ``points`` strobe states after ``discard_periods`` cycles."""
+    p = model.params(params)
+    w = model.work(p)
+    period = model.forcing_period(p)
+    total = discard_periods + points
+    grid = Grid((discard_periods + 1) * period, period, points)
+    seg = run_segment(model, w, 0.0, np.zeros(model.n_state), total * period, solver, period=period, samples=grid)
+    frame = pd.DataFrame(seg.samples, columns=list(model.state_names))
+    frame.insert(0, "period", np.arange(discard_periods + 1, total + 1))
+    return frame
+
+
+def lyapunov_tables(
+    model: Model,
+    params: Mapping[str, float] | None,
+    *,
+    n_transient_periods: int = 400,
+    n_periods: int = 2000,
+    solver: Solver = Solver(),
+) -> tuple[pd.DataFrame, pd.DataFrame, Any]:
+    """The exact spectrum (tidy table), its convergence history and the result object."""
+    spectrum = lyapunov_spectrum(
+        model, params, n_transient_periods=n_transient_periods, n_periods=n_periods, rtol=solver.rtol, atol=solver.atol
+    )
+    table = spectrum.to_frame()
+    table["mean_trace"] = spectrum.mean_trace
+    table["kaplan_yorke"] = spectrum.kaplan_yorke
+    return table, spectrum.history, spectrum
