@@ -177,6 +177,20 @@ def cmd_lyapunov(args: argparse.Namespace) -> int:
     return _report(result)
 
 
+def cmd_timeseries(args: argparse.Namespace) -> int:
+    """Section 3's table: D2 and the dominant exponent per coordinate, beside the exact exponent."""
+    from .reproduce import timeseries_study
+    from .studies import SeriesProtocol
+
+    model, params, out = _study_setup(args)
+    protocol = SeriesProtocol(discard_periods=args.discard, dt=args.dt, samples=args.samples)
+    with _executor(args) as pool:
+        result = timeseries_study(model, params, out, protocol=protocol, executor=pool)
+    with pd.option_context("display.width", 220, "display.max_columns", 30, "display.float_format", "{:.3g}".format):
+        print(result["table"].to_string(index=False))
+    return _report(result)
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every figure and table of the paper, with its exact protocol."""
     from .reproduce import reproduce_paper
@@ -248,6 +262,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(ly, "results/lyapunov")
     ly.add_argument("--transient", type=int, default=400, help="transient periods (default 400)")
     ly.add_argument("--periods", type=int, default=2000, help="averaging periods (default 2000)")
+
+    ts = add("timeseries", cmd_timeseries, "Section 3's table: D2 and Wolf exponents per coordinate")
+    add_common(ts, "results/timeseries", workers=True)
+    ts.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
+    ts.add_argument("--dt", type=float, default=0.0043, help="sampling interval in s (default 0.0043)")
+    ts.add_argument("--samples", type=int, default=100_000, help="samples per series (default 10^5)")
 
     pa = add("paper", cmd_paper, "every figure and table of the paper into results/paper")
     pa.add_argument("--out", default="results/paper")

@@ -181,3 +181,83 @@ def dwell_figure(tables: Mapping[int, pd.DataFrame], stem: Path, coordinate: str
 
 def enlargement_limits(param: str, ranges: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
     return [(math.degrees(a), math.degrees(b)) if param == "alpha" else (a, b) for a, b in ranges]
+
+
+def timeseries_figures(results: Mapping[str, dict], table: pd.DataFrame, out: Path) -> list[Path]:
+    """Section 3's diagnostics: correlation sums with the fitted region, AMI, Wolf and Rosenstein."""
+    paths: list[Path] = []
+    coords = list(results)
+    # correlation sums and local slopes
+    fig, axes = plt.subplots(2, len(coords), figsize=(3.6 * len(coords), 6.5), sharex="col")
+    for k, coord in enumerate(coords):
+        d2 = results[coord]["d2"]
+        fit = (d2.radii >= d2.fit_range[0]) & (d2.radii <= d2.fit_range[1])
+        ax, ax2 = axes[0, k], axes[1, k]
+        ax.loglog(d2.radii, d2.correlation_sum, ".-", color="k", ms=3, lw=0.8)
+        ax.loglog(d2.radii[fit], d2.correlation_sum[fit], "o", color="C3", ms=4)
+        ax.set_title(f"{coord}: m = {d2.dim}, delay = {d2.delay}", fontsize=10)
+        ax.grid(True, which="both", alpha=0.25)
+        ax2.semilogx(d2.radii, d2.local_slopes, ".-", color="k", ms=3, lw=0.8)
+        ax2.axvspan(*d2.fit_range, color="C3", alpha=0.15)
+        ax2.axhline(d2.d2, color="C3", lw=1, label=f"D2 = {d2.d2:.2f} +- {d2.error:.2f}")
+        paper = table.loc[table["coordinate"] == coord, "d2_paper"]
+        if len(paper) and np.isfinite(paper.iloc[0]):
+            ax2.axhline(paper.iloc[0], color="C0", lw=1, ls="--", label=f"paper {paper.iloc[0]:.2f}")
+        ax2.set_ylim(0, max(6.0, d2.d2 + 1))
+        ax2.set_xlabel("r")
+        ax2.legend(fontsize=8)
+        ax2.grid(True, which="both", alpha=0.25)
+    axes[0, 0].set_ylabel("C(r)")
+    axes[1, 0].set_ylabel("d log C / d log r")
+    fig.suptitle("Grassberger-Procaccia correlation sums; red: the fitted scaling region", fontsize=11)
+    fig.tight_layout()
+    paths += save(fig, out / "timeseries_correlation_sums")
+    # mutual information
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for coord in coords:
+        ami, delay = results[coord]["ami"], results[coord]["delay"]
+        line = ax.plot(np.arange(len(ami)), ami, lw=1, label=f"{coord} (delay {delay})")[0]
+        ax.plot(delay, ami[delay], "o", color=line.get_color())
+    ax.set_xlabel("lag [samples of 0.0043 s]")
+    ax.set_ylabel("average mutual information [nats]")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.set_title("Average mutual information; dots: the first minimum, the embedding delay", fontsize=11)
+    fig.tight_layout()
+    paths += save(fig, out / "timeseries_mutual_information")
+    # Wolf convergence and Rosenstein divergence
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    exact = float(table["lambda_exact_bits"].iloc[0])
+    for coord in coords:
+        wolf = results[coord]["wolf"]
+        line = ax.plot(
+            np.arange(1, len(wolf.history) + 1), wolf.history, lw=0.9, label=f"{coord}: {wolf.bits_per_second:.2f}"
+        )[0]
+        paper = table.loc[table["coordinate"] == coord, "lambda_paper_bits"].iloc[0]
+        ax.axhline(paper, color=line.get_color(), ls=":", lw=1)
+        ros = results[coord]["rosenstein"]
+        ax2.plot(
+            ros.times,
+            ros.mean_log_divergence,
+            lw=0.9,
+            color=line.get_color(),
+            label=f"{coord}: {ros.bits_per_second:.2f} bits/s",
+        )
+        ax2.axvspan(*ros.fit_range, color=line.get_color(), alpha=0.06)
+    ax.axhline(exact, color="k", lw=1.5, label=f"exact lambda_1 = {exact:.2f}")
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=0.5)
+    ax.set_xlabel("evolutions")
+    ax.set_ylabel("running estimate [bits/s]")
+    ax.set_title("Wolf et al.: running estimates (dotted: the paper's values)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.25)
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("mean ln d(t)")
+    ax2.set_title("Rosenstein et al.: mean log divergence (shaded: fits)", fontsize=10)
+    ax2.legend(fontsize=8)
+    ax2.grid(True, alpha=0.25)
+    fig.tight_layout()
+    paths += save(fig, out / "timeseries_lyapunov")
+    return paths

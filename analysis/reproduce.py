@@ -13,9 +13,11 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from . import figures, studies
@@ -226,6 +228,75 @@ def lyapunov_study(
     return {"name": "lyapunov", "paths": [str(p) for p in paths], "seconds": _seconds(start), "spectrum": spectrum}
 
 
+def timeseries_study(
+    model: Model,
+    params: Mapping[str, float] | None,
+    out: Path,
+    *,
+    protocol: studies.SeriesProtocol = studies.SeriesProtocol(),
+    executor: cf.Executor | None = None,
+) -> dict[str, Any]:
+    """Section 3's table: D2 and the dominant exponent per coordinate, beside the exact spectrum."""
+    start = time.perf_counter()
+    series = studies.sample_series(model, params, protocol)
+    coords = list(studies.COORDINATES)
+    proto = asdict(protocol)
+    pool = executor or cf.ProcessPoolExecutor(max_workers=min(len(coords), os.cpu_count() or 1))
+    try:
+        futures = {c: pool.submit(studies.timeseries_coordinate, series[c].to_numpy(), proto) for c in coords}
+        results = {c: f.result() for c, f in futures.items()}
+    finally:
+        if executor is None:
+            pool.shutdown()
+    _, _, exact = studies.lyapunov_tables(model, params)
+    table = studies.timeseries_table(results, exact)
+    protocol_meta = {**proto, "exact_spectrum": exact.protocol}
+    paths = [write_table(table, out / "timeseries_table.csv", model=model, params=params, protocol=protocol_meta)]
+    supporting = {
+        "timeseries_ami": [
+            pd.DataFrame({"coordinate": c, "lag_samples": np.arange(len(r["ami"])), "ami_nats": r["ami"]})
+            for c, r in results.items()
+        ],
+        "timeseries_correlation_sum": [
+            pd.DataFrame(
+                {
+                    "coordinate": c,
+                    "r": r["d2"].radii,
+                    "correlation_sum": r["d2"].correlation_sum,
+                    "local_slope": r["d2"].local_slopes,
+                    "in_fit": (r["d2"].radii >= r["d2"].fit_range[0]) & (r["d2"].radii <= r["d2"].fit_range[1]),
+                }
+            )
+            for c, r in results.items()
+        ],
+        "timeseries_wolf": [
+            pd.DataFrame(
+                {
+                    "coordinate": c,
+                    "evolution": np.arange(1, len(r["wolf"].history) + 1),
+                    "lambda_bits": r["wolf"].history,
+                }
+            )
+            for c, r in results.items()
+        ],
+        "timeseries_rosenstein": [
+            pd.DataFrame(
+                {
+                    "coordinate": c,
+                    "t": r["rosenstein"].times,
+                    "mean_log_divergence": r["rosenstein"].mean_log_divergence,
+                }
+            )
+            for c, r in results.items()
+        ],
+    }
+    for name, frames in supporting.items():
+        frame = pd.concat(frames, ignore_index=True)
+        paths.append(write_table(frame, out / f"{name}.csv", model=model, params=params, protocol=protocol_meta))
+    paths += figures.timeseries_figures(results, table, out)
+    return {"name": "timeseries", "paths": [str(p) for p in paths], "seconds": _seconds(start), "table": table}
+
+
 def reproduce_paper(
     out: Path | str = "results/paper", *, workers: int | None = None, progress: bool = True, fig6_step_deg: float = 0.25
 ) -> dict[str, Any]:
@@ -279,6 +350,7 @@ def reproduce_paper(
                     title=rf"Fig. 6({letter}): enlargement, $\alpha$ in {fig6_step_deg} degree steps",
                 )
             )
+        results.append(timeseries_study(model, base, out, executor=pool))
     results += [
         time_history_study(model, base, out),
         poincare_study(model, base, out),

@@ -370,3 +370,84 @@ def lyapunov_tables(
     table["mean_trace"] = spectrum.mean_trace
     table["kaplan_yorke"] = spectrum.kaplan_yorke
     return table, spectrum.history, spectrum
+
+
+# ------------------------------------------------------------ time-series table
+
+#: Section 3 of the paper: D2 (Grassberger-Procaccia) and the dominant exponent (Wolf et al.), bits/s.
+PAPER_TIMESERIES = {
+    "x_b": {"d2": 2.02, "lambda_bits": 0.78},
+    "theta": {"d2": 1.64, "lambda_bits": 6.32},
+    "x_f": {"d2": 2.01, "lambda_bits": 2.32},
+    "x_r": {"d2": 1.69, "lambda_bits": 3.93},
+}
+
+
+@dataclass(frozen=True)
+class SeriesProtocol:
+    """The paper's sampling (0.0043 s, 10^5 samples after 1600 cycles) and our estimator settings."""
+
+    discard_periods: int = 1600
+    dt: float = 0.0043
+    samples: int = 100_000
+    max_lag: int = 400
+    max_dim: int = 10
+    fnn_threshold: float = 0.01
+    d2_reference_points: int = 5000
+    rosenstein_horizon_s: float = 10.0
+
+
+def timeseries_coordinate(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
+    """Delay (AMI), dimension (FNN), D2, Wolf and Rosenstein exponents of one coordinate's series."""
+    from . import timeseries as ts
+
+    p = SeriesProtocol(**protocol)
+    ami = ts.mutual_information(series, p.max_lag)
+    delay = ts.first_minimum(ami)
+    fnn = ts.false_nearest_neighbours(series, delay, p.max_dim)
+    dim = ts.embedding_dimension(fnn, p.fnn_threshold)
+    d2 = ts.correlation_dimension(series, dim, delay, n_reference=p.d2_reference_points)
+    wolf = ts.wolf_lyapunov(series, p.dt, dim, delay)
+    ros = ts.rosenstein_lyapunov(
+        series, p.dt, dim, delay, horizon=round(p.rosenstein_horizon_s / p.dt), n_reference=2000
+    )
+    return {"ami": ami, "delay": delay, "fnn": fnn, "dim": dim, "d2": d2, "wolf": wolf, "rosenstein": ros}
+
+
+def sample_series(model: Model, params: Mapping[str, float] | None, protocol: SeriesProtocol) -> pd.DataFrame:
+    return time_history(
+        model,
+        params,
+        discard_periods=protocol.discard_periods,
+        duration=(protocol.samples - 1) * protocol.dt,
+        dt=protocol.dt,
+    )
+
+
+def timeseries_table(results: Mapping[str, dict[str, Any]], exact: Any) -> pd.DataFrame:
+    """The paper's Section 3 table beside ours: one row per coordinate."""
+    rows = []
+    for coord, r in results.items():
+        paper = PAPER_TIMESERIES.get(coord, {})
+        d2, wolf, ros = r["d2"], r["wolf"], r["rosenstein"]
+        rows.append(
+            {
+                "coordinate": coord,
+                "delay_samples": r["delay"],
+                "delay_s": r["delay"] * wolf.parameters["dt"],
+                "embedding_dim": r["dim"],
+                "d2_paper": paper.get("d2", math.nan),
+                "d2": d2.d2,
+                "d2_error": d2.error,
+                "d2_fit_r_min": d2.fit_range[0],
+                "d2_fit_r_max": d2.fit_range[1],
+                "lambda_paper_bits": paper.get("lambda_bits", math.nan),
+                "lambda_wolf_bits": wolf.bits_per_second,
+                "wolf_replacements": wolf.replacements,
+                "lambda_rosenstein_bits": ros.bits_per_second,
+                "lambda_exact_bits": float(exact.bits_per_second[0]),
+                "lambda_exact_stderr_bits": float(exact.stderr_bits[0]),
+                "kaplan_yorke": exact.kaplan_yorke,
+            }
+        )
+    return pd.DataFrame(rows)

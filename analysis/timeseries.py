@@ -1,0 +1,475 @@
+"""Time-series diagnostics on a plain NumPy series: the tools of the paper's Section 3.
+
+* :func:`mutual_information`: average mutual information between ``x(t)`` and
+  ``x(t + lag)`` (histogram estimate; Fraser & Swinney 1986 use its first
+  minimum as the embedding delay, :func:`first_minimum`).
+* :func:`delay_embedding` and :func:`false_nearest_neighbours` (Kennel, Brown &
+  Abarbanel 1992) to choose the embedding dimension.
+* :func:`correlation_dimension`: the Grassberger-Procaccia (1983) correlation
+  sum ``C(r)`` over log-spaced radii with a Theiler window, counted with a k-d
+  tree (``scipy.spatial.cKDTree.count_neighbors``: no N x N matrix, memory
+  O(N)); the scaling region is chosen automatically (reported, overridable)
+  and D2 is the slope there, with its error.
+* :func:`wolf_lyapunov`: the fixed-evolution-time algorithm of Wolf, Swift,
+  Swinney & Vastano (1985) with replacement of the neighbour (smallest angle
+  within a maximum separation), in bits per second, with the number of
+  replacements; :func:`rosenstein_lyapunov` (Rosenstein, Collins & De Luca
+  1993) as a second opinion.
+
+Every function validates its input (length, finite values, integer
+``dim >= 1`` and ``delay >= 1``) and raises ``ValueError`` naming the argument.
+Distances use the maximum norm, as in TISEAN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+LN2 = math.log(2.0)
+
+
+# ---------------------------------------------------------------------- checks
+
+
+def _series(x: object, name: str = "x", min_length: int = 10) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be a one-dimensional series, got shape {arr.shape}")
+    if arr.size < min_length:
+        raise ValueError(f"{name} has {arr.size} samples; at least {min_length} are needed here")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains {int(np.sum(~np.isfinite(arr)))} non-finite values")
+    if np.ptp(arr) == 0:
+        raise ValueError(f"{name} is constant")
+    return arr
+
+
+def _positive_int(value: object, name: str, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _positive(value: object, name: str) -> float:
+    v = float(value)  # type: ignore[arg-type]
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+# ------------------------------------------------------------ mutual information
+
+
+def mutual_information(x: object, max_lag: int, *, bins: int = 32) -> np.ndarray:
+    """``I(lag)`` for ``lag = 0 .. max_lag`` in nats, from a ``bins x bins`` histogram of (x(t), x(t+lag))."""
+    arr = _series(x)
+    max_lag = _positive_int(max_lag, "max_lag")
+    bins = _positive_int(bins, "bins", 2)
+    if max_lag >= arr.size // 2:
+        raise ValueError(f"max_lag={max_lag} must be less than half the series length ({arr.size})")
+    edges = np.linspace(arr.min(), arr.max(), bins + 1)
+    codes = np.clip(np.searchsorted(edges, arr, side="right") - 1, 0, bins - 1)
+    result = np.empty(max_lag + 1)
+    for lag in range(max_lag + 1):
+        a, b = codes[: arr.size - lag], codes[lag:]
+        joint = np.bincount(a * bins + b, minlength=bins * bins).reshape(bins, bins) / a.size
+        pa, pb = joint.sum(axis=1), joint.sum(axis=0)
+        nz = joint > 0
+        result[lag] = float(np.sum(joint[nz] * np.log(joint[nz] / np.outer(pa, pb)[nz])))
+    return result
+
+
+def first_minimum(values: np.ndarray, window: int = 2) -> int:
+    """Index of the first local minimum (the delay of Fraser & Swinney); the global minimum if none.
+
+    A minimum must hold over ``window`` lags on either side, so that the
+    histogram estimate's small wiggles are not taken for the minimum.
+    """
+    v = np.asarray(values, dtype=float)
+    for i in range(1, len(v) - 1):
+        lo, hi = max(0, i - window), min(len(v), i + window + 1)
+        if v[i] < v[i - 1] and v[i] <= v[lo:hi].min():
+            return i
+    return int(np.argmin(v[1:]) + 1)
+
+
+# -------------------------------------------------------------------- embedding
+
+
+def delay_embedding(x: object, dim: int, delay: int) -> np.ndarray:
+    """Rows ``(x[i], x[i + delay], ..., x[i + (dim - 1) delay])``."""
+    arr = _series(x)
+    dim = _positive_int(dim, "dim")
+    delay = _positive_int(delay, "delay")
+    n = arr.size - (dim - 1) * delay
+    if n < 10:
+        raise ValueError(f"a series of {arr.size} samples is too short for dim={dim}, delay={delay}")
+    return np.lib.stride_tricks.sliding_window_view(arr, (dim - 1) * delay + 1)[:, ::delay].copy()
+
+
+def false_nearest_neighbours(
+    x: object,
+    delay: int,
+    max_dim: int = 10,
+    *,
+    rtol: float = 15.0,
+    atol: float = 2.0,
+    n_reference: int = 5000,
+    seed: int = 0,
+) -> np.ndarray:
+    """Fraction of false nearest neighbours for ``dim = 1 .. max_dim`` (Kennel et al. 1992)."""
+    arr = _series(x)
+    delay = _positive_int(delay, "delay")
+    max_dim = _positive_int(max_dim, "max_dim")
+    size = arr.std()
+    rng = np.random.default_rng(seed)
+    fractions = np.empty(max_dim)
+    for m in range(1, max_dim + 1):
+        emb = delay_embedding(arr, m + 1, delay)
+        low, extra = emb[:, :m], emb[:, m]
+        tree = cKDTree(low)
+        ref = rng.choice(len(low), size=min(n_reference, len(low)), replace=False)
+        dist, idx = tree.query(low[ref], k=2, p=np.inf)
+        d, j = dist[:, 1], idx[:, 1]
+        ok = d > 0
+        grow = np.abs(extra[ref] - extra[j])
+        false = (grow[ok] / d[ok] > rtol) | (np.maximum(d[ok], grow[ok]) / size > atol)
+        fractions[m - 1] = float(false.mean()) if ok.any() else 0.0
+    return fractions
+
+
+def embedding_dimension(fractions: np.ndarray, threshold: float = 0.01) -> int:
+    """The first dimension whose false-neighbour fraction is below ``threshold`` (else the last)."""
+    below = np.nonzero(np.asarray(fractions) < threshold)[0]
+    return int(below[0] + 1) if below.size else len(fractions)
+
+
+# ------------------------------------------------------------ correlation dimension
+
+
+@dataclass
+class CorrelationDimension:
+    d2: float
+    error: float
+    fit_range: tuple[float, float]
+    radii: np.ndarray
+    correlation_sum: np.ndarray
+    local_slopes: np.ndarray
+    dim: int
+    delay: int
+    theiler: int
+    n_points: int
+    n_reference: int
+
+
+def correlation_sum(
+    points: np.ndarray, radii: np.ndarray, *, theiler: int, n_reference: int | None = None, seed: int = 0
+) -> np.ndarray:
+    """Grassberger-Procaccia ``C(r)``: fraction of pairs (|i - j| > theiler) closer than r (max norm)."""
+    n = len(points)
+    rng = np.random.default_rng(seed)
+    ref = (
+        np.arange(n) if n_reference is None or n_reference >= n else np.sort(rng.choice(n, n_reference, replace=False))
+    )
+    tree = cKDTree(points)
+    ref_tree = cKDTree(points[ref])
+    total = ref_tree.count_neighbors(tree, radii, p=np.inf).astype(float)
+    # Remove the pairs inside the Theiler window (the point itself included), counted directly.
+    window = np.zeros(len(radii))
+    valid = np.full(len(ref), float(n))
+    for k in range(-theiler, theiler + 1):
+        j = ref + k
+        inside = (j >= 0) & (j < n)
+        valid -= inside
+        d = np.max(np.abs(points[ref[inside]] - points[j[inside]]), axis=1)
+        window += np.searchsorted(np.sort(d), radii, side="right")
+    return (total - window) / valid.sum()
+
+
+def correlation_dimension(
+    x: object,
+    dim: int,
+    delay: int,
+    *,
+    theiler: int | None = None,
+    n_radii: int = 40,
+    n_reference: int | None = 10000,
+    fit_range: tuple[float, float] | None = None,
+    min_pairs: int = 2000,
+    c_max: float = 0.1,
+    window: int = 8,
+    seed: int = 0,
+) -> CorrelationDimension:
+    """D2 from the slope of log C(r) against log r in the scaling region.
+
+    The scaling region, unless ``fit_range`` gives it, is the run of ``window``
+    consecutive radii (a factor of ~2.5 in r for the default 40 radii) whose
+    local slopes vary least, among radii where C(r) is statistically sound
+    (at least ``min_pairs`` pairs) and below ``c_max`` (short of the saturation
+    at the size of the attractor). ``error`` is the larger of the fit's
+    standard error and half the spread of local slopes in the region.
+    ``theiler`` defaults to the delay times the dimension.
+    """
+    arr = _series(x, min_length=100)
+    dim = _positive_int(dim, "dim")
+    delay = _positive_int(delay, "delay")
+    theiler = dim * delay if theiler is None else _positive_int(theiler, "theiler", 0)
+    n_radii = _positive_int(n_radii, "n_radii", window + 2)
+    points = delay_embedding(arr, dim, delay)
+    n = len(points)
+    size = float(np.max(np.ptp(points, axis=0)))
+    # from well below the typical nearest-neighbour distance to the attractor's extent
+    radii = np.geomspace(size * 1e-4, size, n_radii)
+    c = correlation_sum(points, radii, theiler=theiler, n_reference=n_reference, seed=seed)
+    n_ref = n if n_reference is None else min(n, n_reference)
+    logs_r = np.log(radii)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logs_c = np.log(c)
+        slopes = np.gradient(logs_c, logs_r)
+    pairs = c * n_ref * n
+    if fit_range is not None:
+        lo, hi = (_positive(v, "fit_range") for v in fit_range)
+        sel = (radii >= lo) & (radii <= hi) & (c > 0)
+        if sel.sum() < 3:
+            raise ValueError(f"fit_range={fit_range} holds fewer than 3 radii with C(r) > 0")
+        idx = np.nonzero(sel)[0]
+    else:
+        usable = (pairs >= min_pairs) & (c <= c_max) & (c > 0)
+        best, idx = np.inf, None
+        for start in range(n_radii - window + 1):
+            run = np.arange(start, start + window)
+            if usable[run].all():
+                spread = float(np.ptp(slopes[run]))
+                if spread < best:
+                    best, idx = spread, run
+        if idx is None:
+            raise ValueError("no scaling region: too few points for min_pairs, or C(r) saturates; pass fit_range")
+    assert idx is not None
+    coef, cov = np.polyfit(logs_r[idx], logs_c[idx], 1, cov=True)
+    fit_error = float(math.sqrt(cov[0, 0]))
+    spread = float(np.ptp(slopes[idx])) / 2
+    return CorrelationDimension(
+        float(coef[0]),
+        max(fit_error, spread),
+        (float(radii[idx[0]]), float(radii[idx[-1]])),
+        radii,
+        c,
+        slopes,
+        dim,
+        delay,
+        theiler,
+        n,
+        n_ref,
+    )
+
+
+# ----------------------------------------------------------------- Wolf et al.
+
+
+@dataclass
+class WolfEstimate:
+    bits_per_second: float
+    replacements: int
+    evolutions: int
+    history: np.ndarray  # running estimate (bits/s) after each evolution
+    parameters: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def nats_per_second(self) -> float:
+        return self.bits_per_second * LN2
+
+
+def wolf_lyapunov(
+    x: object,
+    dt: float,
+    dim: int,
+    delay: int,
+    *,
+    evolve: int | None = None,
+    max_separation: float | None = None,
+    min_separation: float | None = None,
+    max_angle: float = 0.3,
+    theiler: int | None = None,
+) -> WolfEstimate:
+    """Largest Lyapunov exponent (bits/s) by Wolf et al.'s fixed-evolution-time algorithm.
+
+    A fiducial trajectory and one neighbour are followed for ``evolve`` samples;
+    the log2 growth of their separation is accumulated. A new neighbour
+    replaces the old one when the separation exceeds ``max_separation``
+    (default 10 % of the attractor's extent): the point within that distance
+    (and beyond ``min_separation``, default 0.1 % of it, the noise floor)
+    whose separation vector makes the smallest angle with the old one
+    (preferably below ``max_angle`` radians). Temporal neighbours within
+    ``theiler`` samples (default ``dim * delay``) are never used.
+    """
+    arr = _series(x, min_length=100)
+    dt = _positive(dt, "dt")
+    dim = _positive_int(dim, "dim")
+    delay = _positive_int(delay, "delay")
+    evolve = delay if evolve is None else _positive_int(evolve, "evolve")
+    theiler = dim * delay if theiler is None else _positive_int(theiler, "theiler", 0)
+    points = delay_embedding(arr, dim, delay)
+    n = len(points)
+    size = float(np.max(np.ptp(points, axis=0)))
+    scalmx = 0.1 * size if max_separation is None else _positive(max_separation, "max_separation")
+    scalmn = 1e-3 * size if min_separation is None else _positive(min_separation, "min_separation")
+    tree = cKDTree(points)
+
+    def neighbour(i: int, direction: np.ndarray | None, radius: float) -> int | None:
+        for attempt in range(4):
+            candidates = np.asarray(tree.query_ball_point(points[i], radius * 2**attempt, p=np.inf), dtype=int)
+            candidates = candidates[(np.abs(candidates - i) > theiler) & (candidates < n - evolve)]
+            if candidates.size == 0:
+                continue
+            sep = points[candidates] - points[i]
+            dist = np.max(np.abs(sep), axis=1)
+            keep = dist > scalmn
+            if not keep.any():
+                continue
+            candidates, sep, dist = candidates[keep], sep[keep], dist[keep]
+            if direction is None:
+                return int(candidates[np.argmin(dist)])
+            cosines = sep @ direction / (np.linalg.norm(sep, axis=1) * np.linalg.norm(direction))
+            angles = np.arccos(np.clip(cosines, -1.0, 1.0))
+            good = angles <= max_angle
+            pool = np.nonzero(good)[0] if good.any() else np.arange(len(angles))
+            # among acceptable angles, the closest; otherwise the smallest angle
+            pick = pool[np.argmin(dist[pool])] if good.any() else pool[np.argmin(angles[pool])]
+            return int(candidates[pick])
+        return None
+
+    i = 0
+    j = neighbour(i, None, scalmx)
+    if j is None:
+        raise ValueError("no neighbour found for the first point: the series is too short or too noisy")
+    total, evolutions, replacements = 0.0, 0, 0
+    history = []
+    while i + evolve < n and j + evolve < n:
+        d_initial = float(np.max(np.abs(points[j] - points[i])))
+        i2, j2 = i + evolve, j + evolve
+        separation = points[j2] - points[i2]
+        d_final = float(np.max(np.abs(separation)))
+        if d_initial > 0 and d_final > 0:
+            total += math.log2(d_final / d_initial)
+            evolutions += 1
+            history.append(total / (evolutions * evolve * dt))
+        i = i2
+        if d_final > scalmx or d_final <= scalmn:
+            new = neighbour(i, separation, scalmx)
+            if new is not None and new != j2:
+                j = new
+                replacements += 1
+                continue
+        j = j2
+    if evolutions == 0:
+        raise ValueError("the series is too short for one evolution step")
+    return WolfEstimate(
+        total / (evolutions * evolve * dt),
+        replacements,
+        evolutions,
+        np.asarray(history),
+        {
+            "dt": dt,
+            "dim": dim,
+            "delay": delay,
+            "evolve": evolve,
+            "max_separation": scalmx,
+            "min_separation": scalmn,
+            "max_angle": max_angle,
+            "theiler": theiler,
+        },
+    )
+
+
+# ------------------------------------------------------------------ Rosenstein
+
+
+@dataclass
+class RosensteinEstimate:
+    nats_per_second: float
+    error: float
+    times: np.ndarray
+    mean_log_divergence: np.ndarray
+    fit_range: tuple[float, float]
+
+    @property
+    def bits_per_second(self) -> float:
+        return self.nats_per_second / LN2
+
+
+def rosenstein_lyapunov(
+    x: object,
+    dt: float,
+    dim: int,
+    delay: int,
+    *,
+    horizon: int | None = None,
+    theiler: int | None = None,
+    n_reference: int = 5000,
+    fit_range: tuple[float, float] | None = None,
+    seed: int = 0,
+) -> RosensteinEstimate:
+    """Largest exponent from the mean log divergence of nearest neighbours (Rosenstein et al. 1993).
+
+    Each reference point's nearest neighbour (beyond the Theiler window) is
+    followed for ``horizon`` samples; the slope of the mean of ``ln d(k)``
+    against ``k dt`` over its linear part is the exponent. The linear part,
+    unless ``fit_range`` (seconds) gives it, is the quarter of the horizon where
+    the local slope varies least, before 90 % of the total rise (past the
+    initial alignment of the separation, short of saturation).
+    """
+    arr = _series(x, min_length=100)
+    dt = _positive(dt, "dt")
+    dim = _positive_int(dim, "dim")
+    delay = _positive_int(delay, "delay")
+    theiler = 2 * dim * delay if theiler is None else _positive_int(theiler, "theiler", 0)
+    horizon = 20 * delay if horizon is None else _positive_int(horizon, "horizon")
+    points = delay_embedding(arr, dim, delay)
+    n = len(points) - horizon
+    if n < 50:
+        raise ValueError(f"series too short for horizon={horizon}")
+    tree = cKDTree(points[:n])
+    rng = np.random.default_rng(seed)
+    ref = np.sort(rng.choice(n, size=min(n_reference, n), replace=False))
+    k = min(2 * theiler + 8, n - 1)
+    dist, idx = tree.query(points[ref], k=k, p=np.inf)
+    valid = (np.abs(idx - ref[:, None]) > theiler) & (dist > 0)
+    has = valid.any(axis=1)
+    first = np.argmax(valid, axis=1)
+    ref, nb = ref[has], idx[has, first[has]]
+    steps = np.arange(horizon + 1)
+    total = np.zeros(horizon + 1)
+    for start in range(0, len(ref), 256):  # chunks keep memory bounded for long horizons
+        r, j = ref[start : start + 256], nb[start : start + 256]
+        d = np.max(np.abs(points[r[:, None] + steps] - points[j[:, None] + steps]), axis=2)
+        total += np.log(np.maximum(d, 1e-300)).sum(axis=0)
+    curve = total / len(ref)
+    times = steps * dt
+    if fit_range is not None:
+        sel = (times >= fit_range[0]) & (times <= fit_range[1])
+    else:
+        # The window (a quarter of the horizon) whose local slope varies least, before the
+        # curve reaches 90 % of its rise: past the initial alignment, short of saturation.
+        slopes = np.gradient(curve, times)
+        rise = curve.max() - curve[0]
+        before = curve <= curve[0] + 0.9 * rise
+        width = max(5, len(curve) // 4)
+        best, sel = np.inf, np.zeros(len(curve), dtype=bool)
+        for start in range(1, len(curve) - width + 1):
+            run = slice(start, start + width)
+            if before[run].all():
+                spread = float(np.ptp(slopes[run]))
+                if spread < best:
+                    best = spread
+                    sel = np.zeros(len(curve), dtype=bool)
+                    sel[run] = True
+    if sel.sum() < 3:
+        raise ValueError("no linear region in the mean log divergence; pass fit_range")
+    coef, cov = np.polyfit(times[sel], curve[sel], 1, cov=True)
+    return RosensteinEstimate(
+        float(coef[0]), float(math.sqrt(cov[0, 0])), times, curve, (float(times[sel][0]), float(times[sel][-1]))
+    )
