@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -66,6 +65,4 @@ def bench(session: nox.Session) -> None:
         session.install("jitcode")
     except Exception:
         session.log("jitcode could not be installed: its rows are skipped")
-    session.run(
-        "halfcar", "bench", "--out", "results/bench", *session.posargs, env={"OMP_NUM_THREADS": "1", **os.environ}
-    )
+    session.run("halfcar", "bench", "--out", "results/bench", *session.posargs, env={"OMP_NUM_THREADS": "1"})

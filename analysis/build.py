@@ -34,6 +34,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import cffi
 
@@ -91,7 +92,7 @@ class BuiltModule:
         return self.module.ffi  # type: ignore[no-any-return]
 
     @property
-    def lib(self) -> object:
+    def lib(self) -> Any:
         return self.module.lib
 
 

@@ -191,6 +191,15 @@ def cmd_timeseries(args: argparse.Namespace) -> int:
     return _report(result)
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Benchmarks beside SciPy (and JiTCODE when installed): tables, work-precision plot, ratios."""
+    from .bench import run_bench
+
+    result = run_bench(Path(args.out), quick=args.quick)
+    print(result["summary"])
+    return _report(result)
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every figure and table of the paper, with its exact protocol."""
     from .reproduce import reproduce_paper
@@ -268,6 +277,10 @@ def build_parser() -> argparse.ArgumentParser:
     ts.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
     ts.add_argument("--dt", type=float, default=0.0043, help="sampling interval in s (default 0.0043)")
     ts.add_argument("--samples", type=int, default=100_000, help="samples per series (default 10^5)")
+
+    be = add("bench", cmd_bench, "benchmarks beside SciPy and JiTCODE, with the speed targets")
+    be.add_argument("--out", default="results/bench")
+    be.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test, numbers meaningless)")
 
     pa = add("paper", cmd_paper, "every figure and table of the paper into results/paper")
     pa.add_argument("--out", default="results/paper")

@@ -107,8 +107,8 @@ def _signature(name: str, args: str) -> str:
 STEP_ARGS = "double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch"
 
 
-def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> GeneratedModel:
-    """Derive (unless given) and print ``spec`` as C99."""
+def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shifts: bool = True) -> GeneratedModel:
+    """Derive (unless given) and print ``spec`` as C99 (``phase_shifts=False`` only for the benchmark)."""
     eom = eom or derive(spec)
     state = eom.state
     n_state = len(state)
@@ -130,10 +130,14 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None) -> Generated
     # Rewrites, then hoisting of parameter-only subexpressions into w.
     param_set = set(free_params)
     hoister = ParameterHoister(param_set)
-    rhs_h = [hoister.visit(e) for e in prepare_expressions(rhs, param_set)]
-    jac_h = [hoister.visit(e) for e in prepare_expressions(list(jac), param_set)]
-    trace_h = hoister.visit(prepare_expressions([trace], param_set)[0])
-    switch_h = [hoister.visit(e) for e in prepare_expressions(switch_exprs, param_set)]
+
+    def prepared(exprs: list[sp.Expr]) -> list[sp.Expr]:
+        return [hoister.visit(e) for e in prepare_expressions(exprs, param_set, phase_shifts=phase_shifts)]
+
+    rhs_h = prepared(rhs)
+    jac_h = prepared(list(jac))
+    trace_h = prepared([trace])[0]
+    switch_h = prepared(switch_exprs)
     constants = hoister.definitions
     n_work = n_param + len(constants)
 

@@ -150,9 +150,15 @@ class ParameterHoister:
         return [(sym, expr) for expr, sym in self.constants.items()]
 
 
-def prepare_expressions(exprs: Iterable[sp.Expr], parameters: set[sp.Symbol]) -> list[sp.Expr]:
-    """Transformations 1 and 2 of the module docstring."""
-    return [check_printable(expand_phase_shifts(expand_signed_powers(sp.sympify(e)), parameters)) for e in exprs]
+def prepare_expressions(
+    exprs: Iterable[sp.Expr], parameters: set[sp.Symbol], *, phase_shifts: bool = True
+) -> list[sp.Expr]:
+    """Transformations 1 and 2 of the module docstring (2 can be switched off, for the benchmark)."""
+    result = []
+    for e in exprs:
+        e = expand_signed_powers(sp.sympify(e))
+        result.append(check_printable(expand_phase_shifts(e, parameters) if phase_shifts else e))
+    return result
 
 
 @dataclass
