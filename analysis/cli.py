@@ -191,6 +191,25 @@ def cmd_timeseries(args: argparse.Namespace) -> int:
     return _report(result)
 
 
+def cmd_continuation(args: argparse.Namespace) -> int:
+    """Periodic branches by shooting and pseudo-arclength continuation, with Floquet stability."""
+    from .reproduce import continuation_study
+
+    model, params, out = _study_setup(args)
+    tables: dict[str, pd.DataFrame | None] = {"sweep": None, "jumps": None, "states": None}
+    if args.param == "f":  # a frequency response in --out seeds the continuation and is overlaid
+        for key, name in (("sweep", ""), ("jumps", "_jumps"), ("states", "_states")):
+            path = out / f"frequency_response{name}.csv"
+            if path.exists():
+                tables[key] = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    result = continuation_study(model, params, out, param=args.param, start=args.start, stop=args.stop, **tables)
+    bif = result["table"][result["table"]["bifurcation"] != ""]
+    print(bif[["branch", "periods", "value", "bifurcation", "max_abs_multiplier"]].to_string(index=False))
+    if result["labelled"] is not None:
+        print(result["labelled"].to_string(index=False))
+    return _report(result)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Benchmarks beside SciPy (and JiTCODE when installed): tables, work-precision plot, ratios."""
     from .bench import run_bench
@@ -277,6 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     ts.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
     ts.add_argument("--dt", type=float, default=0.0043, help="sampling interval in s (default 0.0043)")
     ts.add_argument("--samples", type=int, default=100_000, help="samples per series (default 10^5)")
+
+    co = add("continuation", cmd_continuation, "periodic branches, Floquet stability and bifurcations (shooting)")
+    add_common(co, "results/continuation")
+    co.add_argument("--param", default="f", help="continuation parameter (default f)")
+    co.add_argument("--start", type=float, default=0.5)
+    co.add_argument("--stop", type=float, default=6.0)
 
     be = add("bench", cmd_bench, "benchmarks beside SciPy and JiTCODE, with the speed targets")
     be.add_argument("--out", default="results/bench")

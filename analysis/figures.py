@@ -261,3 +261,45 @@ def timeseries_figures(results: Mapping[str, dict], table: pd.DataFrame, out: Pa
     fig.tight_layout()
     paths += save(fig, out / "timeseries_lyapunov")
     return paths
+
+
+def continuation_figure(
+    table: pd.DataFrame, sweep: pd.DataFrame | None, stem: Path, *, param: str = "f", coordinate: str = "x_b"
+) -> list[Path]:
+    """Continued branches (stable solid, unstable dashed, bifurcations marked) over the Fig. 3 sweep."""
+    markers = {"fold": ("o", "C1"), "period-doubling": ("s", "C2"), "neimark-sacker": ("^", "C4")}
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharex=True)
+    for ax, coord in zip(axes, (coordinate, "theta")):
+        if sweep is not None:
+            ok = sweep[(sweep["status"] == "ok") & (sweep["coordinate"] == coord)]
+            for name, color in (("up", "0.55"), ("down", "0.8")):
+                g = ok[ok["sweep"] == name]
+                ax.plot(g["f"], g["max_abs"], ".", ms=2, color=color, label=f"sweep {name}", zorder=1)
+        for i, (label, branch) in enumerate(table.groupby("branch", sort=False)):
+            pts = branch[branch["bifurcation"] == ""]
+            color = f"C{i % 10}" if not str(label).startswith("P1") else "k"
+            stable = pts["stable"].to_numpy(dtype=bool)
+            x, y = pts["value"].to_numpy(), pts[coord].to_numpy()
+            for j in range(len(x) - 1):
+                ax.plot(
+                    x[j : j + 2],
+                    y[j : j + 2],
+                    "-" if stable[j] and stable[j + 1] else "--",
+                    color=color,
+                    lw=1.2 if stable[j] else 0.8,
+                    zorder=2,
+                )
+            ax.plot([], [], "-", color=color, label=f"{label} (period {int(pts['periods'].iloc[0])})")
+        for kind, (marker, color) in markers.items():
+            b = table[table["bifurcation"] == kind]
+            ax.plot(b["value"], b[coord], marker, color=color, ms=6, mfc="none", mew=1.5, label=kind, zorder=3)
+        ax.set_yscale("log")
+        ax.set_xlabel(PARAM_LABELS.get(param, param))
+        ax.set_ylabel("max |" + coord + "| over the orbit")
+        ax.grid(True, which="both", alpha=0.25)
+    axes[1].legend(fontsize=7, loc="lower right")
+    fig.suptitle(
+        "Periodic branches by continuation: stable solid, unstable dashed; over the sweeps of Fig. 3", fontsize=11
+    )
+    fig.tight_layout()
+    return save(fig, stem)

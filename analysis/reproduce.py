@@ -65,10 +65,14 @@ def frequency_response_study(
     sweep = studies.frequency_response(
         model, params, f_start=f_start, f_stop=f_stop, f_step=f_step, dwell=dwell, solver=solver, name=name
     )
-    table = run(sweep, workdir=out, executor=executor, progress=progress)
+    raw = run(sweep, workdir=out, executor=executor, progress=progress)
+    table, states = studies.split_response(raw)
     jumps = studies.detect_jumps(table)
     protocol = dict(sweep.protocol)
-    paths = [write_table(table, out / f"{name}.csv", model=model, params=sweep.base, protocol=protocol)]
+    paths = [
+        write_table(table, out / f"{name}.csv", model=model, params=sweep.base, protocol=protocol),
+        write_table(states, out / f"{name}_states.csv", model=model, params=sweep.base, protocol=protocol),
+    ]
     rule = {"ratio": 1.4, "persistence": 1.3}
     paths.append(
         write_table(
@@ -77,7 +81,14 @@ def frequency_response_study(
     )
     if figure:
         paths += figures.frequency_response_figure(table, jumps, out / "fig3_frequency_response")
-    return {"name": name, "paths": [str(p) for p in paths], "seconds": _seconds(start), "table": table, "jumps": jumps}
+    return {
+        "name": name,
+        "paths": [str(p) for p in paths],
+        "seconds": _seconds(start),
+        "table": table,
+        "jumps": jumps,
+        "states": states,
+    }
 
 
 def dwell_study(
@@ -297,6 +308,57 @@ def timeseries_study(
     return {"name": "timeseries", "paths": [str(p) for p in paths], "seconds": _seconds(start), "table": table}
 
 
+def continuation_study(
+    model: Model,
+    params: Mapping[str, float] | None,
+    out: Path,
+    *,
+    param: str = "f",
+    start: float = 0.5,
+    stop: float = 6.0,
+    sweep: pd.DataFrame | None = None,
+    jumps: pd.DataFrame | None = None,
+    states: pd.DataFrame | None = None,
+) -> dict[str, Any]:
+    """Every periodic branch in [start, stop] with its stability and bifurcations; the jumps labelled.
+
+    Branches start from the attractors at both ends and, given the sweep's end ``states``, from
+    the attractors the sweeps visited (every 0.1 Hz)."""
+    start_time = time.perf_counter()
+    seeds = studies.sweep_seeds(states, model) if states is not None and param == "f" else []
+    seeds = [(v, y) for v, y in seeds if start <= v <= stop]
+    branches = studies.periodic_branches(model, params, param, start, stop, seeds=seeds)
+    table = studies.continuation_table(model, branches)
+    protocol = {
+        "param": param,
+        "start": start,
+        "stop": stop,
+        "shooting": "DOP853 rtol 1e-11",
+        "newton_tol": 1e-9,
+        "period_doubled_branches": True,
+        "end_reasons": {label: b.end_reason for label, b in branches},
+    }
+    paths = [write_table(table, out / f"continuation_{param}.csv", model=model, params=params, protocol=protocol)]
+    labelled = None
+    if jumps is not None and param == "f":
+        labelled = studies.label_jumps(jumps, table)
+        paths.append(
+            write_table(
+                labelled, out / "frequency_response_jumps_labelled.csv", model=model, params=params, protocol=protocol
+            )
+        )
+    paths += figures.continuation_figure(
+        table, sweep if param == "f" else None, out / f"continuation_{param}", param=param
+    )
+    return {
+        "name": f"continuation_{param}",
+        "paths": [str(p) for p in paths],
+        "seconds": _seconds(start_time),
+        "table": table,
+        "labelled": labelled,
+    }
+
+
 def reproduce_paper(
     out: Path | str = "results/paper", *, workers: int | None = None, progress: bool = True, fig6_step_deg: float = 0.25
 ) -> dict[str, Any]:
@@ -351,6 +413,12 @@ def reproduce_paper(
                 )
             )
         results.append(timeseries_study(model, base, out, executor=pool))
+    response = results[0]
+    results.append(
+        continuation_study(
+            model, base, out, sweep=response["table"], jumps=response["jumps"], states=response["states"]
+        )
+    )
     results += [
         time_history_study(model, base, out),
         poincare_study(model, base, out),

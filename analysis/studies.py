@@ -22,6 +22,7 @@ with sidecars and draws the figures. Protocols (DESIGN.md section 5):
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -236,7 +237,27 @@ def frequency_response_step(
             "measure_periods": n_meas,
         }
     )
+    for name, value in zip(model.state_names, seg2.y):  # the attractor reached (split off by split_response)
+        frame[f"end_{name}"] = value
     return frame, {"y": seg2.y.tolist(), "h": seg2.h}
+
+
+def split_response(table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The sweep's rows -> (the tidy response table, one end state per sweep step)."""
+    ends = [c for c in table.columns if c.startswith("end_")]
+    response = table.drop(columns=ends)
+    states = table.drop_duplicates(["sweep", "f"])[["sweep", "f", "status", *ends]].rename(
+        columns=lambda c: c.removeprefix("end_")
+    )
+    return response, states.reset_index(drop=True)
+
+
+def sweep_seeds(states: pd.DataFrame, model: Model, spacing: float = 0.1) -> list[tuple[float, np.ndarray]]:
+    """End states of the sweeps every ``spacing`` in f: the attractors the sweeps actually visited."""
+    ok = states[states["status"] == "ok"]
+    names = list(model.state_names)
+    picked = ok[np.isclose((ok["f"] / spacing) - np.round(ok["f"] / spacing), 0.0, atol=1e-6)]
+    return [(float(r["f"]), r[names].to_numpy(dtype=float)) for _, r in picked.iterrows()]
 
 
 def frequency_values(f_start: float, f_stop: float, f_step: float) -> tuple[float, ...]:
@@ -450,4 +471,169 @@ def timeseries_table(results: Mapping[str, dict[str, Any]], exact: Any) -> pd.Da
                 "kaplan_yorke": exact.kaplan_yorke,
             }
         )
+    return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------ continuation
+
+
+def _on_branch(model: Model, params: Mapping[str, float], param: str, orbit: Any, branch: Any) -> bool:
+    """Whether ``orbit`` lies on ``branch``: Newton from the state interpolated between the two
+    branch points that bracket its parameter value converges to the same orbit. A period-m orbit
+    has m strobe states (y0, y(T), ...): any of them may be the one on the branch."""
+    from .continuation import ContinuationError, shoot, solve_orbit
+    from .integrate import IntegrationError
+
+    scale = np.maximum(orbit.amplitude, 1e-3)
+    shifts = [orbit.y0] + [shoot(model, params, orbit.y0, k, monodromy=False)[0] for k in range(1, orbit.periods)]
+    points = [o for o in branch.orbits if o.periods == orbit.periods]
+    for a, b in itertools.pairwise(points):
+        lo, hi = sorted((a.value, b.value))
+        if not lo - 1e-9 <= orbit.value <= hi + 1e-9:
+            continue
+        theta = 0.0 if hi == lo else (orbit.value - a.value) / (b.value - a.value)
+        guess = a.y0 + theta * (b.y0 - a.y0)
+        try:
+            other = solve_orbit(model, params, guess, orbit.periods, param=param)
+        except (ContinuationError, IntegrationError):
+            continue
+        if min(np.max(np.abs(other.y0 - y) / scale) for y in shifts) < 1e-5:
+            return True
+    return False
+
+
+def _known(
+    model: Model,
+    params: Mapping[str, float],
+    param: str,
+    pieces: Sequence[tuple[str, Any]],
+    branches: Sequence[tuple[str, Any]],
+) -> bool:
+    """Whether freshly continued ``pieces`` retrace a known branch: a start next to a fold can
+    escape the check on the start alone, a whole branch cannot. A few interior points are tested."""
+    samples = [
+        o for _, piece in pieces for o in piece.orbits[len(piece.orbits) // 4 :: max(1, len(piece.orbits) // 4)]
+    ][:6]
+    return any(_on_branch(model, {**params, param: o.value}, param, o, b) for o in samples for _, b in branches)
+
+
+def drop_branch_points(branches: Sequence[tuple[str, Any]]) -> None:
+    """Remove "folds" of period-2m branches that sit on a period doubling of a period-m branch:
+    there the period-2m branch turns through its birth point, which is no fold."""
+    doublings = [(b.periods, x.value) for _, b in branches for x in b.bifurcations if x.kind == "period-doubling"]
+    for _, branch in branches:
+        branch.bifurcations = [
+            x
+            for x in branch.bifurcations
+            if not (
+                x.kind == "fold"
+                and any(2 * m == branch.periods and abs(v - x.value) < 1e-3 * max(1.0, abs(v)) for m, v in doublings)
+            )
+        ]
+
+
+def periodic_branches(
+    model: Model,
+    base: Mapping[str, float] | None,
+    param: str,
+    start: float,
+    stop: float,
+    *,
+    seeds: Sequence[tuple[float, Any]] = (),
+    max_period: int = 4,
+    period_doubled: bool = True,
+    max_points: int = 1500,
+) -> list[tuple[str, Any]]:
+    """Periodic branches in [start, stop]: from the attractors at both ends and at ``seeds``
+    (parameter value, state), each continued both ways across the interval, and the
+    period-doubled branches born at their period doublings (one level)."""
+    from .continuation import ContinuationError, continue_branch, minimal_period, solve_orbit, switch_period_doubling
+    from .integrate import IntegrationError, poincare
+
+    p = model.params(base)
+    branches: list[tuple[str, Any]] = []
+    candidates: list[tuple[float, Any]] = [(start, None), (stop, None), *((float(v), np.asarray(y)) for v, y in seeds)]
+    for value, y in candidates:
+        q = {**p, param: value}
+        try:
+            # Periodic orbits here attract slowly (exponents down to -0.02 1/s): settle, guess the
+            # period loosely, and let Newton decide.
+            section = poincare(model, q, 200, 2 * max_period + 1, y0=y)
+            m = period_of(section, max_period=max_period, rtol=1e-2)
+            if m == 0:
+                continue  # not periodic here (chaotic or quasi-periodic)
+            seed = solve_orbit(model, q, section[-1], m, param=param)
+            d = minimal_period(model, q, seed)
+            if d < m:
+                seed = solve_orbit(model, q, seed.y0, d, param=param)
+                m = d
+        except (ContinuationError, IntegrationError):
+            continue
+        if any(_on_branch(model, q, param, seed, b) for _, b in branches):
+            continue
+        label = f"P{m}-{sum(1 for name, _ in branches if name.startswith(f'P{m}-') and name.endswith('+')) + 1}"
+        pieces = []
+        for direction in (1.0, -1.0):
+            piece = continue_branch(
+                model, q, param, seed, bounds=(start, stop), direction=direction, max_points=max_points
+            )
+            pieces.append((f"{label}{'+' if direction > 0 else '-'}", piece))
+            if piece.end_reason.startswith("closed loop"):
+                break  # the other direction is the same loop
+        if not _known(model, p, param, pieces, branches):
+            branches += pieces
+    if period_doubled:
+        for label, branch in list(branches):
+            for k, bif in enumerate(b for b in branch.bifurcations if b.kind == "period-doubling"):
+                q = {**p, param: bif.value}
+                orbit = switch_period_doubling(model, q, param, bif)
+                if orbit is None:
+                    continue
+                q2 = {**p, param: orbit.value}
+                if any(_on_branch(model, q2, param, orbit, b) for _, b in branches):
+                    continue
+                pieces = []
+                for direction in (1.0, -1.0):
+                    piece = continue_branch(
+                        model, q2, param, orbit, bounds=(start, stop), direction=direction, max_points=max_points // 2
+                    )
+                    pieces.append((f"P{orbit.periods}-from-{label}-PD{k + 1}{'+' if direction > 0 else '-'}", piece))
+                    if piece.end_reason.startswith("closed loop"):
+                        break
+                if not _known(model, p, param, pieces, branches):
+                    branches += pieces
+    drop_branch_points(branches)
+    return branches
+
+
+def continuation_table(model: Model, branches: Sequence[tuple[str, Any]]) -> pd.DataFrame:
+    from .continuation import summary_rows
+
+    rows = []
+    for label, branch in branches:
+        rows += summary_rows(branch, label, coordinates(model), model.state_names)
+    return pd.DataFrame(rows)
+
+
+def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 0.02) -> pd.DataFrame:
+    """Each jump of the sweep with the nearest located bifurcation within ``tolerance`` of it."""
+    bif = table[table["bifurcation"] != ""]
+    rows = []
+    for (sweep, f_before, f_after), group in jumps.groupby(["sweep", "f_before", "f_after"], sort=False):
+        lo, hi = sorted((float(f_before), float(f_after)))  # type: ignore[arg-type]
+        near = bif[(bif["value"] >= lo - tolerance) & (bif["value"] <= hi + tolerance)]
+        row = {"sweep": sweep, "f_before": f_before, "f_after": f_after, "coordinates": " ".join(group["coordinate"])}
+        if near.empty:
+            row.update(
+                {
+                    "bifurcation": f"none within {tolerance:.2g} Hz (non-periodic motion involved)",
+                    "bifurcation_f": math.nan,
+                    "branch": "",
+                }
+            )
+        else:
+            mid = 0.5 * (lo + hi)
+            best = near.iloc[int(np.argmin(np.abs(near["value"].to_numpy() - mid)))]
+            row.update({"bifurcation": best["bifurcation"], "bifurcation_f": best["value"], "branch": best["branch"]})
+        rows.append(row)
     return pd.DataFrame(rows)

@@ -220,7 +220,7 @@ static int orthonormalise(double *phi, int k, double *log_r)
  * Returns 0 on failure, 1 if nothing changed, 2 if the block changed. */
 static int maybe_orthonormalise(hc_run *run, double *z, double t, int force, long *qr_index)
 {
-    if (run->k == 0) return 1;
+    if (run->k == 0 || isinf(run->qr_dt)) return 1; /* qr_dt = inf: keep Phi raw (monodromy) */
     const long due = (long)floor((t - run->qr_t0) / run->qr_dt + 1e-9);
     if (!force && due <= *qr_index) return 1;
     if (!orthonormalise(z + NS, run->k, run->log_r)) return 0;

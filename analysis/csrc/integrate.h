@@ -43,7 +43,8 @@ typedef struct {
     /* --- variational equations Phi' = J Phi for k tangent vectors ---------------- */
     int k;                 /* 0 = no tangent vectors */
     double *phi;           /* NSTATE x k, row-major, in/out */
-    double qr_t0, qr_dt;   /* re-orthonormalise at the first step end after qr_t0 + m qr_dt */
+    double qr_t0, qr_dt;   /* re-orthonormalise at the first step end after qr_t0 + m qr_dt;
+                              qr_dt = INFINITY never does, leaving Phi the fundamental matrix */
     double *log_r;         /* k accumulated log|R_jj|, in/out */
     double trace_integral; /* in/out: integral of trace J dt along the orbit */
     double *history;       /* history_cap x (1 + k): t and log_r after each QR */
