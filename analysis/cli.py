@@ -227,6 +227,30 @@ def cmd_paper(args: argparse.Namespace) -> int:
     for name, study in summary["studies"].items():
         print(f"{name:<36s} {study['seconds']:7.1f} s")
     print(f"{'all studies':<36s} {summary['seconds']:7.1f} s -> {args.out}")
+    print(f"report: {summary['report']['html']} and {summary['report']['markdown']}")
+    check = summary["report"]["browser_check"]
+    if check is None:
+        print("report: no Chromium installed, so the HTML was not checked in a browser (apt-get install chromium)")
+    else:
+        print(
+            f"report: Chromium loaded {check['images']} images, {check['broken']} broken; screenshot {check['screenshot']}"
+        )
+        if check["broken"] != 0 or check["external_references"] != 0:
+            print("report: the HTML is not self-contained or has broken images", file=sys.stderr)
+            return 1
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Rebuild the reproduction report from the tables in --out (no computing)."""
+    from .report import build_report, check_in_browser
+
+    page, md = build_report(Path(args.out))
+    print(f"wrote {page}\nwrote {md}")
+    if args.browser:
+        check = check_in_browser(page, Path(args.out) / "report_screenshot.png")
+        print(f"browser check: {check}")
+        return 0 if check is not None and check["broken"] == 0 else 1
     return 0
 
 
@@ -306,6 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
     be = add("bench", cmd_bench, "benchmarks beside SciPy and JiTCODE, with the speed targets")
     be.add_argument("--out", default="results/bench")
     be.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test, numbers meaningless)")
+
+    rp = add("report", cmd_report, "rebuild the reproduction report from the tables of halfcar paper")
+    rp.add_argument("--out", default="results/paper")
+    rp.add_argument("--browser", action="store_true", help="also check it in headless Chromium (screenshot)")
 
     pa = add("paper", cmd_paper, "every figure and table of the paper into results/paper")
     pa.add_argument("--out", default="results/paper")

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import figures, studies
+from . import figures, report, studies
 from .integrate import Solver
 from .model import Model, load_model
 from .sweeps import default_executor, linspace, run
@@ -100,13 +100,18 @@ def dwell_study(
     measure_periods: int = 20,
     executor: cf.Executor | None = None,
     progress: bool = True,
+    computed: Mapping[int, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """The frequency response for several dwells (periods per step), to choose the default."""
+    """The frequency response for several dwells (periods per step), to choose the default.
+
+    ``computed`` maps a dwell to a :func:`frequency_response_study` result already run with
+    that dwell (and ``measure_periods``), which is used instead of running it again.
+    """
     start = time.perf_counter()
     tables, rows = {}, []
     for dwell in dwells:
         d = studies.Dwell(transient_periods=dwell - measure_periods, measure_periods=measure_periods)
-        result = frequency_response_study(
+        result = (computed or {}).get(dwell) or frequency_response_study(
             model,
             params,
             out / "dwell",
@@ -261,6 +266,7 @@ def timeseries_study(
             pool.shutdown()
     _, _, exact = studies.lyapunov_tables(model, params)
     table = studies.timeseries_table(results, exact)
+    validity = studies.physical_validity(model, params, series)
     protocol_meta = {**proto, "exact_spectrum": exact.protocol}
     paths = [write_table(table, out / "timeseries_table.csv", model=model, params=params, protocol=protocol_meta)]
     supporting = {
@@ -304,6 +310,9 @@ def timeseries_study(
     for name, frames in supporting.items():
         frame = pd.concat(frames, ignore_index=True)
         paths.append(write_table(frame, out / f"{name}.csv", model=model, params=params, protocol=protocol_meta))
+    paths.append(
+        write_table(validity, out / "physical_validity.csv", model=model, params=params, protocol=protocol_meta)
+    )
     paths += figures.timeseries_figures(results, table, out)
     return {"name": "timeseries", "paths": [str(p) for p in paths], "seconds": _seconds(start), "table": table}
 
@@ -370,9 +379,19 @@ def reproduce_paper(
     started = time.perf_counter()
     summary: dict[str, Any] = {"model": model.name, "code_sha256": model.code_hash, "studies": {}}
     with cf.ProcessPoolExecutor(max_workers=workers) if workers else default_executor(os.cpu_count() or 1) as pool:
+        fig3 = frequency_response_study(model, base, out, executor=pool, progress=progress)
+        default = studies.Dwell()
         results = [
-            frequency_response_study(model, base, out, executor=pool, progress=progress),
-            dwell_study(model, base, out, executor=pool, progress=progress),
+            fig3,
+            dwell_study(
+                model,
+                base,
+                out,
+                executor=pool,
+                progress=progress,
+                measure_periods=default.measure_periods,
+                computed={default.transient_periods + default.measure_periods: fig3},
+            ),
             bifurcation_study(
                 model,
                 FIG4_PARAMS,
@@ -423,9 +442,28 @@ def reproduce_paper(
         time_history_study(model, base, out),
         poincare_study(model, base, out),
         lyapunov_study(model, base, out),
+        convergence_study(model, base, out),
     ]
     for r in results:
         summary["studies"][r["name"]] = {"seconds": r["seconds"], "paths": r["paths"]}
     summary["seconds"] = _seconds(started)
     (out / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
+    page, md = report.build_report(out)
+    summary["report"] = {
+        "html": str(page),
+        "markdown": str(md),
+        "browser_check": report.check_in_browser(page, out / "report_screenshot.png"),
+    }
+    (out / "run.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def convergence_study(model: Model, params: Mapping[str, float] | None, out: Path) -> dict[str, Any]:
+    """The tolerance ladder of ``halfcar convergence`` (the paper's "step size was verified")."""
+    from .convergence import convergence_study as ladder
+    from .convergence import protocol
+
+    start = time.perf_counter()
+    frame = ladder(model, params)
+    paths = [write_table(frame, out / "convergence.csv", model=model, params=params, protocol=protocol())]
+    return {"name": "convergence", "paths": [str(p) for p in paths], "seconds": _seconds(start), "table": frame}
