@@ -117,6 +117,20 @@ def _batch_stderr(times: np.ndarray, logs: np.ndarray, n_blocks: int) -> np.ndar
     return rates.std(axis=0, ddof=1) / math.sqrt(n_blocks)
 
 
+def _after_transient(
+    model: Model, params: Mapping[str, float] | None, y0: Any, n_transient_periods: int, solver: Solver
+) -> tuple[np.ndarray, float, np.ndarray, float, float]:
+    """Work array, forcing period, and (state, time, last step) after the transient periods."""
+    p = model.params(params)
+    w = model.work(p)
+    period = model.forcing_period(p)
+    y = initial_state(model, y0)
+    if n_transient_periods <= 0:
+        return w, period, y, 0.0, 0.0
+    seg = run_segment(model, w, 0.0, y, n_transient_periods * period, solver, period=period)
+    return w, period, seg.y, seg.t, seg.h
+
+
 def lyapunov_spectrum(
     model: Model,
     params: Mapping[str, float] | None = None,
@@ -150,15 +164,7 @@ def lyapunov_spectrum(
     if not 1 <= k <= n:
         raise ValueError(f"n_exponents={n_exponents!r}: must be in 1..{n}")
     solver = Solver(method, rtol, atol, steps_per_period)
-    p = model.params(params)
-    w = model.work(p)
-    period = model.forcing_period(p)
-    y = initial_state(model, y0)
-    t = 0.0
-    h = 0.0
-    if n_transient_periods > 0:
-        seg = run_segment(model, w, 0.0, y, n_transient_periods * period, solver, period=period)
-        y, t, h = seg.y, seg.t, seg.h
+    w, period, y, t, h = _after_transient(model, params, y0, n_transient_periods, solver)
     t_start = t
     t_end = t_start + n_periods * period
     capacity = n_periods // qr_every + 16
@@ -232,15 +238,7 @@ def largest_exponent_two_trajectories(
     the integration error stays far below ``d0``.
     """
     solver = Solver("dop853", rtol, atol)
-    p = model.params(params)
-    w = model.work(p)
-    period = model.forcing_period(p)
-    y = initial_state(model, y0)
-    t = 0.0
-    h_ref = 0.0
-    if n_transient_periods > 0:
-        seg = run_segment(model, w, 0.0, y, n_transient_periods * period, solver, period=period)
-        y, t, h_ref = seg.y, seg.t, seg.h
+    w, period, y, t, h_ref = _after_transient(model, params, y0, n_transient_periods, solver)
     rng = np.random.default_rng(seed)
     direction = rng.normal(size=model.n_state)
     perturbed = y + d0 * direction / np.linalg.norm(direction)
