@@ -79,8 +79,8 @@ def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float) -> Claim:
     return Claim(
         f"Fig. 3: {word} jump (f increasing)",
         f'"the {word} jump is observed at f = {expected} Hz"',
-        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; nearest up-sweep jump: {nearest:.2f} Hz"
-        + f" (all up-sweep jumps above 1 Hz: {', '.join(f'{f:.2f}' for f in events)} Hz)",
+        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; nearest: {nearest:.2f} Hz"
+        + f" (all up-sweep jumps of the heave coordinates above 1 Hz: {', '.join(f'{f:.2f}' for f in events)} Hz)",
         verdict,
         "reproduced if our jump of the same rank is within 0.1 Hz, partly if it or the nearest jump is within 0.3 Hz",
     )
