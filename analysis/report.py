@@ -309,7 +309,7 @@ def render_markdown(blocks: Sequence[Block], base: Path) -> str:
 CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
 h1 { border-bottom: 2px solid #444; } h2 { margin-top: 2em; border-bottom: 1px solid #bbb; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 0.88em; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.88em; display: block; overflow-x: auto; max-width: 100%; }
 th, td { border: 1px solid #ccc; padding: 4px 7px; vertical-align: top; text-align: left; }
 th { background: #f1f1f1; }
 td.reproduced { background: #e3f4e1; } td.partly { background: #fdf4d6; } td.not { background: #f9dede; }
