@@ -170,9 +170,9 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     Parameters
     ----------
     model
-        The half-car model.
+        The model (a built-in one: the levers rebuild it from its spec).
     p
-        Its parameters by name (``f`` [Hz] sets the forcing period).
+        Its parameters by name.
     ref
         The reference state at t = 10 s (:func:`~analysis.bench.work.reference_state`), in the
         state units (m, rad, m/s, rad/s).
@@ -192,11 +192,10 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
 
     def timing(m: Model, solver: Solver, q: dict[str, float]) -> tuple[float, float, int]:
         w = m.work(q)
-        period = 1 / q["f"]
-        best = measure(
-            lambda: run_segment(m, w, 0.0, np.zeros(8), LONG_PERIODS * period, solver, period=period), repeats
-        )
-        err = float(np.abs(run_segment(m, w, 0.0, np.zeros(8), T_ERROR, solver, period=period).y - ref).max())
+        period = m.forcing_period(q)
+        y0 = np.zeros(m.n_state)
+        best = measure(lambda: run_segment(m, w, 0.0, y0, LONG_PERIODS * period, solver, period=period), repeats)
+        err = float(np.abs(run_segment(m, w, 0.0, y0, T_ERROR, solver, period=period).y - ref).max())
         return min(best.seconds), err, best.result.n_rhs
 
     rows = []
@@ -206,7 +205,7 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     rows.append(
         {"lever": "switching surfaces not located (events off)", "wall_s_best": t, "error_t10": e, "rhs_evaluations": n}
     )
-    free = load_model("halfcar", unfreeze=True)
+    free = load_model(model.name, unfreeze=True)
     t, e, n = timing(free, Solver(), p)
     rows.append(
         {"lever": "exponents not frozen (pow at run time)", "wall_s_best": t, "error_t10": e, "rhs_evaluations": n}

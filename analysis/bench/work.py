@@ -173,7 +173,7 @@ def reference_state(model: Model, p: dict[str, float]) -> np.ndarray:
     """
     w = model.work(p)
     return run_segment(
-        model, w, 0.0, np.zeros(model.n_state), T_ERROR, Solver("dop853", 1e-13, 1e-15), period=1 / p["f"]
+        model, w, 0.0, np.zeros(model.n_state), T_ERROR, Solver("dop853", 1e-13, 1e-15), period=model.forcing_period(p)
     ).y
 
 
@@ -206,7 +206,7 @@ def our_methods(
         evaluations.
     """
     w = model.work(p)
-    period = 1 / p["f"]
+    period = model.forcing_period(p)
     y0 = np.zeros(model.n_state)
 
     def dop853(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
