@@ -51,13 +51,14 @@ import sympy as sp
 from . import __version__
 from .lagrange import EquationsOfMotion, Switch, derive
 from .printer import (
+    CFunction,
     ModelCPrinter,
     ParameterHoister,
     count_operations,
     cse_function,
     prepare_expressions,
 )
-from .spec import ModelSpec, t
+from .spec import ModelSpec, Parameter, t
 from .statics import static_deflections
 
 MODE_MACROS = """\
@@ -178,6 +179,57 @@ def _signature(name: str, args: str) -> str:
 
 
 STEP_ARGS = "double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch"
+#: the first statement of every function that takes `mode` but may not read it
+_UNUSED_MODE = "    (void)mode; (void)mismatch;"
+
+
+@dataclass(frozen=True)
+class _Symbolic:
+    """The expressions the generated functions evaluate, as audited (before the printer's rewrites)."""
+
+    rhs: list[sp.Expr]
+    #: d f_i / d y_j at index i * N + j
+    jacobian: list[sp.Expr]
+    trace: sp.Expr
+    switches: list[Switch]
+    switch_values: list[sp.Expr]
+    #: d g_i / d y_j at index i * N + j
+    switch_gradients: list[sp.Expr]
+    switch_time_derivatives: list[sp.Expr]
+    outputs: list[sp.Expr]
+    derived_names: list[str]
+    derived: list[sp.Expr]
+    #: the parameters not frozen: what the printer's rewrites treat as constant
+    free_parameters: set[sp.Symbol]
+
+
+@dataclass(frozen=True)
+class _Hoisted:
+    """The expressions of :class:`_Symbolic` rewritten for printing, reading the constants of ``w``."""
+
+    rhs: list[sp.Expr]
+    jacobian: list[sp.Expr]
+    trace: sp.Expr
+    switch_values: list[sp.Expr]
+    switch_gradients: list[sp.Expr]
+    switch_time_derivatives: list[sp.Expr]
+    outputs: list[sp.Expr]
+    #: (c_i, parameter-only expression), stored by model_prepare in w after the parameters
+    constants: list[tuple[sp.Symbol, sp.Expr]]
+
+
+@dataclass(frozen=True)
+class _Functions:
+    """The C functions of one translation unit, in the order they are printed."""
+
+    prepare: CFunction
+    rhs: CFunction
+    jacobian: CFunction
+    rhs_jmul: CFunction
+    switches: CFunction
+    switch_gradients: CFunction
+    outputs: CFunction
+    derived: CFunction
 
 
 def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shifts: bool = True) -> GeneratedModel:
@@ -198,52 +250,105 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shi
         The C files and the manifest entry.
     """
     eom = eom or derive(spec)
-    state = eom.state
-    n_state = len(state)
-    params = spec.parameter_symbols
-    n_param = len(params)
+    symbolic = _symbolic_model(spec, eom)
+    hoisted = _hoist(symbolic, phase_shifts=phase_shifts)
+    nonzero = _jacobian_pattern(hoisted.jacobian, len(eom.state))
+    n_param = len(spec.parameter_symbols)
+    n_work = n_param + len(hoisted.constants)
+    functions = _functions(symbolic, hoisted, nonzero, n_param)
+
+    header = _header(spec, eom, n_work, symbolic.derived_names, nonzero, symbolic.switches, len(hoisted.outputs))
+    source = _source(spec, functions, *_printers(spec, eom.state, hoisted.constants))
+    manifest = _manifest(spec, eom, header + source, n_work, symbolic, nonzero, functions)
+    return GeneratedModel(spec.name, {f"{spec.name}.h": header, f"{spec.name}.c": source}, manifest)
+
+
+def _symbolic_model(spec: ModelSpec, eom: EquationsOfMotion) -> _Symbolic:
+    """Every expression the C evaluates, with static deflections and frozen parameters substituted."""
     rhs, frozen = substituted_equations(eom)
-    free_params = [p for p in params if p not in frozen]
     deflections = static_deflections(spec)
-    switches = nonsmooth_switches(eom, frozen)
-    n_branch = sum(s.branch for s in switches)
-    switch_exprs = [sp.sympify(s.expr).subs(deflections).subs(frozen) for s in switches]
-    switch_grads = [sp.diff(g, v) for g in switch_exprs for v in state]
-    switch_dt = [sp.diff(g, t) for g in switch_exprs]
 
+    def substituted(expr: object) -> sp.Expr:
+        return sp.sympify(expr).subs(deflections).subs(frozen)
+
+    state = eom.state
     jac = sp.Matrix(rhs).jacobian(state)
-    trace = sp.Add(*(jac[i, i] for i in range(n_state)))
-    derived_names = ["forcing_period", *(s.deflection.name for s in spec.preloaded)]
-    derived_exprs = [spec.forcing_period, *(deflections[s.deflection] for s in spec.preloaded)]
-    derived_exprs = [sp.sympify(e).subs(frozen) for e in derived_exprs]
-    output_exprs = [sp.sympify(o.expr).subs(deflections).subs(frozen) for o in eom.outputs]
+    switches = nonsmooth_switches(eom, frozen)
+    switch_values = [substituted(s.expr) for s in switches]
+    derived = [spec.forcing_period, *(deflections[s.deflection] for s in spec.preloaded)]
+    return _Symbolic(
+        rhs=rhs,
+        jacobian=list(jac),
+        trace=sp.Add(*(jac[i, i] for i in range(len(state)))),
+        switches=switches,
+        switch_values=switch_values,
+        switch_gradients=[sp.diff(g, v) for g in switch_values for v in state],
+        switch_time_derivatives=[sp.diff(g, t) for g in switch_values],
+        outputs=[substituted(o.expr) for o in eom.outputs],
+        derived_names=["forcing_period", *(s.deflection.name for s in spec.preloaded)],
+        derived=[sp.sympify(e).subs(frozen) for e in derived],
+        free_parameters={p for p in spec.parameter_symbols if p not in frozen},
+    )
 
-    # Rewrites, then hoisting of parameter-only subexpressions into w.
-    param_set = set(free_params)
-    hoister = ParameterHoister(param_set)
+
+def _hoist(symbolic: _Symbolic, *, phase_shifts: bool) -> _Hoisted:
+    """The printer's rewrites, then hoisting of parameter-only subexpressions into ``w``.
+
+    One hoister sees the expressions in a fixed order (the right-hand side first), which fixes
+    the numbering of the constants ``c0, c1, ...`` and so the generated text.
+    """
+    hoister = ParameterHoister(symbolic.free_parameters)
 
     def prepared(exprs: list[sp.Expr]) -> list[sp.Expr]:
-        return [hoister.visit(e) for e in prepare_expressions(exprs, param_set, phase_shifts=phase_shifts)]
+        rewritten = prepare_expressions(exprs, symbolic.free_parameters, phase_shifts=phase_shifts)
+        return [hoister.visit(e) for e in rewritten]
 
-    rhs_h = prepared(rhs)
-    jac_h = prepared(list(jac))
-    trace_h = prepared([trace])[0]
-    switch_h = prepared(switch_exprs)
-    gradient_h = prepared([*switch_grads, *switch_dt])
-    output_h = prepared(output_exprs)
-    constants = hoister.definitions
-    n_work = n_param + len(constants)
+    return _Hoisted(
+        rhs=prepared(symbolic.rhs),
+        jacobian=prepared(symbolic.jacobian),
+        trace=prepared([symbolic.trace])[0],
+        switch_values=prepared(symbolic.switch_values),
+        switch_gradients=prepared(symbolic.switch_gradients),
+        switch_time_derivatives=prepared(symbolic.switch_time_derivatives),
+        outputs=prepared(symbolic.outputs),
+        constants=hoister.definitions,
+    )
 
+
+def _jacobian_pattern(jacobian: list[sp.Expr], n_state: int) -> list[tuple[int, int]]:
+    """(i, j) with ``d f_i / d y_j`` not identically zero, row by row."""
+    return [(i, j) for i in range(n_state) for j in range(n_state) if jacobian[i * n_state + j] != 0]
+
+
+def _printers(
+    spec: ModelSpec, state: list[sp.Symbol], constants: list[tuple[sp.Symbol, sp.Expr]]
+) -> tuple[ModelCPrinter, ModelCPrinter]:
+    """The printer of the per-step functions (``t``, ``y[i]``, ``w[i]``) and that of the ``p[i]`` functions."""
+    params = spec.parameter_symbols
     names: dict[sp.Symbol, str] = {t: "t"}
     names.update({s: f"y[{i}]" for i, s in enumerate(state)})
     names.update({p: f"w[{i}]" for i, p in enumerate(params)})
-    names.update({c: f"w[{n_param + i}]" for i, (c, _) in enumerate(constants)})
-    printer = ModelCPrinter(names)
-    param_printer = ModelCPrinter({p: f"p[{i}]" for i, p in enumerate(params)})
+    names.update({c: f"w[{len(params) + i}]" for i, (c, _) in enumerate(constants)})
+    return ModelCPrinter(names), ModelCPrinter({p: f"p[{i}]" for i, p in enumerate(params)})
 
-    nonzero = [(i, j) for i in range(n_state) for j in range(n_state) if jac_h[i * n_state + j] != 0]
 
-    prepare = cse_function(
+def _functions(symbolic: _Symbolic, hoisted: _Hoisted, nonzero: list[tuple[int, int]], n_param: int) -> _Functions:
+    """Every C function of the translation unit, CSE'd."""
+    return _Functions(
+        prepare=_prepare_function(hoisted.constants, n_param),
+        rhs=_rhs_function(hoisted.rhs),
+        jacobian=_jacobian_function(hoisted.jacobian),
+        rhs_jmul=_rhs_jmul_function(hoisted, nonzero),
+        switches=_switches_function(symbolic.switches, hoisted.switch_values),
+        switch_gradients=_switch_gradients_function(hoisted.switch_gradients, hoisted.switch_time_derivatives),
+        outputs=_outputs_function(hoisted.outputs),
+        derived=_derived_function(symbolic.derived_names, symbolic.derived),
+    )
+
+
+def _prepare_function(constants: list[tuple[sp.Symbol, sp.Expr]], n_param: int) -> CFunction:
+    """``model_prepare``: the work array, the parameters then the hoisted constants."""
+    return cse_function(
         "static void model_prepare(const double *restrict p, double *restrict w)",
         "Work array: w[0..NPARAM-1] = p, then parameter-only constants.",
         [f"w[{n_param + i}]" for i in range(len(constants))],
@@ -252,31 +357,65 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shi
         # Parameters are copied first so that per-step functions address them as w[i].
         prologue=["    for (int i = 0; i < MODEL_NPARAM; ++i) w[i] = p[i];"],
     )
-    rhs_fn = cse_function(
+
+
+def _rhs_function(rhs: list[sp.Expr]) -> CFunction:
+    """``model_rhs``: the right-hand side."""
+    return cse_function(
         _signature("model_rhs", STEP_ARGS + ", double *restrict dy"),
         "Right-hand side dy = f(t, y).",
-        [f"dy[{i}]" for i in range(n_state)],
-        rhs_h,
+        [f"dy[{i}]" for i in range(len(rhs))],
+        rhs,
         "x",
-        prologue=["    (void)mode; (void)mismatch;"],
+        prologue=[_UNUSED_MODE],
     )
-    jac_fn = cse_function(
+
+
+def _jacobian_function(jacobian: list[sp.Expr]) -> CFunction:
+    """``model_jac``: the dense row-major Jacobian, zeros written."""
+    return cse_function(
         _signature("model_jac", STEP_ARGS + ", double *restrict jac"),
         "Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written).",
-        [f"jac[{k}]" for k in range(n_state * n_state)],
-        jac_h,
+        [f"jac[{k}]" for k in range(len(jacobian))],
+        jacobian,
         "x",
-        prologue=["    (void)mode; (void)mismatch;"],
+        prologue=[_UNUSED_MODE],
     )
-    jmul_targets = [f"dy[{i}]" for i in range(n_state)] + ["*trace"]
-    jmul_exprs = [*rhs_h, trace_h]
+
+
+def _rhs_jmul_function(hoisted: _Hoisted, nonzero: list[tuple[int, int]]) -> CFunction:
+    """``model_rhs_jmul``: ``f``, ``trace J`` and ``J Phi`` from one CSE.
+
+    The CSE assigns ``dy``, ``*trace`` and a local ``J<i>_<j>`` per Jacobian entry that is
+    neither zero nor one; a loop over the ``k`` tangent vectors then sums the nonzero terms.
+    """
+    n_state = len(hoisted.rhs)
+    targets = [f"dy[{i}]" for i in range(n_state)] + ["*trace"]
+    exprs = [*hoisted.rhs, hoisted.trace]
     jac_locals = set()
     for i, j in nonzero:
-        value = jac_h[i * n_state + j]
+        value = hoisted.jacobian[i * n_state + j]
         if value != 1:
             jac_locals.add((i, j))
-            jmul_targets.append(f"const double J{i}_{j}")
-            jmul_exprs.append(value)
+            targets.append(f"const double J{i}_{j}")
+            exprs.append(value)
+    return cse_function(
+        _signature(
+            "model_rhs_jmul",
+            STEP_ARGS + ", int k, const double *restrict phi, double *restrict dy, double *restrict dphi, "
+            "double *restrict trace",
+        ),
+        "f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J.",
+        targets,
+        exprs,
+        "x",
+        prologue=[_UNUSED_MODE],
+        epilogue=_tangent_loop(n_state, nonzero, jac_locals),
+    )
+
+
+def _tangent_loop(n_state: int, nonzero: list[tuple[int, int]], jac_locals: set[tuple[int, int]]) -> list[str]:
+    """The C loop ``dphi = J phi`` over the tangent vectors (a unit entry is a bare ``phi`` term)."""
     loop = ["    for (int c = 0; c < k; ++c) {"]
     for i in range(n_state):
         terms = [
@@ -286,122 +425,126 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shi
         ]
         loop.append(f"        dphi[{i} * k + c] = {' + '.join(terms) if terms else '0.0'};")
     loop.append("    }")
-    jmul_fn = cse_function(
-        _signature(
-            "model_rhs_jmul",
-            STEP_ARGS + ", int k, const double *restrict phi, double *restrict dy, double *restrict dphi, "
-            "double *restrict trace",
-        ),
-        "f(t, y), J(t, y) Phi for k tangent vectors (Phi row-major N x k), and trace J.",
-        jmul_targets,
-        jmul_exprs,
-        "x",
-        prologue=["    (void)mode; (void)mismatch;"],
-        epilogue=loop,
-    )
-    switch_fn = cse_function(
+    return loop
+
+
+def _switches_function(switches: list[Switch], values: list[sp.Expr]) -> CFunction:
+    """``model_switches``: the switching functions ``g``."""
+    return cse_function(
         _signature(
             "model_switches", "double t, const double *restrict y, const double *restrict w, double *restrict g"
         ),
         "Switching functions: " + "; ".join(f"g[{i}] {s.kind} {s.name}" for i, s in enumerate(switches)) + ".",
         [f"g[{i}]" for i in range(len(switches))],
-        switch_h,
+        values,
         "x",
         prologue=["    (void)t; (void)y; (void)w; (void)g;"],
     )
-    gradients_fn = cse_function(
+
+
+def _switch_gradients_function(gradients: list[sp.Expr], time_derivatives: list[sp.Expr]) -> CFunction:
+    """``model_switch_gradients``: ``d g / d y`` (row-major) and ``d g / d t``."""
+    return cse_function(
         _signature(
             "model_switch_gradients",
             "double t, const double *restrict y, const double *restrict w, double *restrict grad, "
             "double *restrict dgdt",
         ),
         "Gradients of the switching functions: grad[i*N + j] = d g_i / d y_j, dgdt[i] = d g_i / d t.",
-        [f"grad[{k}]" for k in range(len(switch_grads))] + [f"dgdt[{i}]" for i in range(len(switch_dt))],
-        gradient_h,
+        [f"grad[{k}]" for k in range(len(gradients))] + [f"dgdt[{i}]" for i in range(len(time_derivatives))],
+        [*gradients, *time_derivatives],
         "x",
         prologue=["    (void)t; (void)y; (void)w; (void)grad; (void)dgdt;"],
     )
-    outputs_fn = cse_function(
+
+
+def _outputs_function(outputs: list[sp.Expr]) -> CFunction:
+    """``model_outputs``: the element outputs, the branches decided by the signs (``HC_PHYSICAL``)."""
+    return cse_function(
         "static void model_outputs(double t, const double *restrict y, const double *restrict w, double *restrict out)",
         "Element outputs (the manifest's `outputs`), with the damper branches decided by the signs.",
-        [f"out[{i}]" for i in range(len(output_h))],
-        output_h,
+        [f"out[{i}]" for i in range(len(outputs))],
+        outputs,
         "x",
         prologue=[
             "    (void)t; (void)y; (void)w; (void)out;",
             "    const unsigned mode = HC_PHYSICAL;",
             "    unsigned unused = 0u, *mismatch = &unused;",
-            "    (void)mode; (void)mismatch;",
+            _UNUSED_MODE,
         ],
     )
-    derived_fn = cse_function(
+
+
+def _derived_function(names: list[str], derived: list[sp.Expr]) -> CFunction:
+    """``model_derived``: the named derived quantities, from the parameters ``p``."""
+    return cse_function(
         "static void model_derived(const double *restrict p, double *restrict out)",
-        "Derived quantities: " + ", ".join(derived_names) + ".",
-        [f"out[{i}]" for i in range(len(derived_names))],
-        derived_exprs,
+        "Derived quantities: " + ", ".join(names) + ".",
+        [f"out[{i}]" for i in range(len(names))],
+        derived,
         "q",
     )
 
-    header = _header(spec, eom, n_work, derived_names, nonzero, switches, n_branch, len(output_h))
-    body_parts = [
+
+def _source(spec: ModelSpec, functions: _Functions, step_printer: ModelCPrinter, param_printer: ModelCPrinter) -> str:
+    """The text of ``<name>.c``: the functions in their order, each followed by a blank line."""
+    step_functions = (
+        functions.rhs,
+        functions.jacobian,
+        functions.rhs_jmul,
+        functions.switches,
+        functions.switch_gradients,
+        functions.outputs,
+    )
+    rendered = [
+        functions.prepare.render(param_printer),
+        *(f.render(step_printer) for f in step_functions),
+        functions.derived.render(param_printer),
+    ]
+    lines = [
         f"/* {spec.name}.c: generated by `python -m derivation` (derivation {__version__}). Do not edit. */",
         f'#include "{spec.name}.h"',
         "#include <math.h>",
         "",
-        prepare.render(param_printer),
-        "",
-        rhs_fn.render(printer),
-        "",
-        jac_fn.render(printer),
-        "",
-        jmul_fn.render(printer),
-        "",
-        switch_fn.render(printer),
-        "",
-        gradients_fn.render(printer),
-        "",
-        outputs_fn.render(printer),
-        "",
-        derived_fn.render(param_printer),
-        "",
     ]
-    source = "\n".join(body_parts)
-    files = {f"{spec.name}.h": header, f"{spec.name}.c": source}
-    manifest: dict[str, object] = {
+    for text in rendered:
+        lines += [text, ""]
+    return "\n".join(lines)
+
+
+def _manifest(
+    spec: ModelSpec,
+    eom: EquationsOfMotion,
+    text: str,
+    n_work: int,
+    symbolic: _Symbolic,
+    nonzero: list[tuple[int, int]],
+    functions: _Functions,
+) -> dict[str, object]:
+    """This model's entry of ``generated/manifest.json`` (``text``: header then source, hashed)."""
+    coordinates = spec.coordinates
+    return {
         "spec_hash": spec.fingerprint(),
         "title": spec.title,
         "reference": spec.reference,
         "spring_units": spec.spring_units,
         "header": f"{spec.name}.h",
         "source": f"{spec.name}.c",
-        "source_sha256": hashlib.sha256((header + source).encode()).hexdigest(),
-        "state_names": [s.name for s in state],
-        "coordinates": [c.name for c in spec.coordinates],
-        "observed": spec.observed or [c.name for c in spec.coordinates],
-        "section_coordinate": spec.section_coordinate or (spec.observed or [spec.coordinates[0].name])[0],
+        "source_sha256": hashlib.sha256(text.encode()).hexdigest(),
+        "state_names": [s.name for s in eom.state],
+        "coordinates": [c.name for c in coordinates],
+        "observed": spec.observed or [c.name for c in coordinates],
+        "section_coordinate": spec.section_coordinate or (spec.observed or [coordinates[0].name])[0],
         "forcing_parameter": spec.forcing_parameter,
-        "state_units": [c.unit for c in spec.coordinates] + [f"{c.unit}/s" for c in spec.coordinates],
-        "state_descriptions": [c.description for c in spec.coordinates]
-        + [f"time derivative of {c.name}: {c.description}" for c in spec.coordinates],
-        "parameters": [
-            {
-                "name": p.name,
-                "default": p.default,
-                "unit": p.unit,
-                "description": p.description,
-                "kind": p.kind,
-                "bounds": p.bounds.as_dict(),
-                "allowed": p.bounds.describe(),
-                "frozen": float(spec.frozen[p.name]) if p.name in spec.frozen else None,
-                "note": p.note,
-                "sweep": list(p.sweep) if p.sweep is not None else None,
-            }
-            for p in spec.parameters
-        ],
+        "state_units": [c.unit for c in coordinates] + [f"{c.unit}/s" for c in coordinates],
+        "state_descriptions": [c.description for c in coordinates]
+        + [f"time derivative of {c.name}: {c.description}" for c in coordinates],
+        "parameters": [_parameter_entry(spec, p) for p in spec.parameters],
         "n_work": n_work,
-        "derived": derived_names,
+        "derived": symbolic.derived_names,
         "switches": [
-            {"name": s.name, "kind": s.kind, "branch": s.branch, "land": s.land, "jump": s.jump} for s in switches
+            {"name": s.name, "kind": s.kind, "branch": s.branch, "land": s.land, "jump": s.jump}
+            for s in symbolic.switches
         ],
         "outputs": [{"name": o.name, "unit": o.unit, "description": o.description} for o in eom.outputs],
         "forcing_period": str(spec.forcing_period),
@@ -409,13 +552,28 @@ def generate(spec: ModelSpec, eom: EquationsOfMotion | None = None, *, phase_shi
         #: (i, j) with d f_i / d y_j not identically zero: the derivative dependencies
         "jacobian_pattern": [list(ij) for ij in nonzero],
         "operation_counts": {
-            "rhs": count_operations(rhs_fn),
-            "jacobian": count_operations(jac_fn),
-            "rhs_jmul": count_operations(jmul_fn),
-            "prepare": count_operations(prepare),
+            "rhs": count_operations(functions.rhs),
+            "jacobian": count_operations(functions.jacobian),
+            "rhs_jmul": count_operations(functions.rhs_jmul),
+            "prepare": count_operations(functions.prepare),
         },
     }
-    return GeneratedModel(spec.name, files, manifest)
+
+
+def _parameter_entry(spec: ModelSpec, p: Parameter) -> dict[str, object]:
+    """One parameter of the manifest's ``parameters``."""
+    return {
+        "name": p.name,
+        "default": p.default,
+        "unit": p.unit,
+        "description": p.description,
+        "kind": p.kind,
+        "bounds": p.bounds.as_dict(),
+        "allowed": p.bounds.describe(),
+        "frozen": float(spec.frozen[p.name]) if p.name in spec.frozen else None,
+        "note": p.note,
+        "sweep": list(p.sweep) if p.sweep is not None else None,
+    }
 
 
 def _header(
@@ -425,9 +583,10 @@ def _header(
     derived_names: list[str],
     nonzero: list[tuple[int, int]],
     switches: list[Switch],
-    n_branch: int,
     n_outputs: int,
 ) -> str:
+    """The text of ``<name>.h``: sizes, masks, the branch macros, the layouts and the prototypes."""
+    n_branch = sum(s.branch for s in switches)
     guard = f"MODEL_{spec.name.upper()}_H"
     lines = [
         f"/* {spec.name}.h: generated by `python -m derivation` (derivation {__version__}). Do not edit. */",
