@@ -44,6 +44,7 @@ from .expressions import jitcode_system, lambdified_rhs, sympy_rhs
 from .ours import bench_derivation, bench_levers, bench_lyapunov, bench_rhs_cost
 from .peers import load_peers
 from .report import markdown_summary, ratios, work_precision_figure
+from .steps import attribution_table
 from .throughput import throughput_tables
 from .work import T_ERROR, bench_methods, frame, our_methods, reference_state
 
@@ -153,6 +154,8 @@ def run_bench(
     ensemble.run_peers(jax_peers)
     log("RHS cost against a hand-written version")
     cost = bench_rhs_cost(model, n_calls=100_000 if quick else 2_000_000)
+    log("where the steps go (step log by switching surface)")
+    steps = attribution_table(model, p)
     levers = None
     if not quick:
         log("levers")
@@ -164,6 +167,7 @@ def run_bench(
         "bench_throughput": throughput,
         "bench_rhs_cost": cost,
         "bench_ratios": ratios(table),
+        "bench_steps": steps,
         **({"bench_levers": levers} if levers is not None else {}),
     }
     protocol = _protocol(
@@ -190,6 +194,7 @@ def _write_outputs(
         tables["bench_rhs_cost"],
         tables.get("bench_levers"),
         protocol,
+        steps=tables.get("bench_steps"),
     )
     (out / "bench.md").write_text(summary)
     paths.append(out / "bench.md")

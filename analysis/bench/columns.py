@@ -7,7 +7,7 @@ from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, Column
 _TEXT = "-"
 
 #: Every column of the bench tables (bench, bench_ensemble, bench_throughput, bench_ratios,
-#: bench_rhs_cost, bench_levers); a table uses those it has.
+#: bench_rhs_cost, bench_levers, bench_steps); a table uses those it has.
 BENCH_COLUMNS: dict[str, Column] = {
     "work": Column(_TEXT, "what is timed: (a) ... (h), as in the bench's docstring"),
     "tool": Column(_TEXT, "who computes it: ours or a peer (its package and right-hand side)"),
@@ -59,4 +59,19 @@ BENCH_COLUMNS: dict[str, Column] = {
     "max_rel_difference": Column("1", "largest relative difference between the two RHS", ERROR),
     "lever": Column(_TEXT, "the speed lever switched off (or all on)"),
     "slowdown_vs_default": Column("1", "wall time / that with all levers on", ESTIMATE),
+    "surface": Column(_TEXT, "the switching surface a step is nearest (or away from any crossing)"),
+    "kind": Column(_TEXT, "the surface's kind: damper (a branch, cut) or spring (a zero crossing, landed on)"),
+    "crossings_per_period": Column("1", "crossings of the surface per forcing period", EXACT),
+    "time_share": Column("1", "share of the logged time covered by the accepted steps charged to it", EXACT),
+    "accepted_per_period": Column("1", "accepted steps charged to it, per forcing period", EXACT),
+    "rejected_per_period": Column(
+        "1", "attempted steps redone (rejected, overshot, flipped), per forcing period", EXACT
+    ),
+    "excess_accepted_per_period": Column(
+        "1", "accepted steps beyond the step density away from any crossing, per forcing period", ESTIMATE
+    ),
+    "excess_rejected_per_period": Column(
+        "1", "redone steps beyond the rate away from any crossing, per forcing period", ESTIMATE
+    ),
+    "attempted_share": Column("1", "share of all attempted steps charged to it", EXACT),
 }

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 
 from ..studies.plotting import new_figure, save
+from .steps import WINDOW, attribution_summary
 from .work import WORK_A, WORK_B
 
 RATIO_WORKS = (WORK_A, WORK_B)
@@ -179,6 +180,8 @@ def markdown_summary(
     cost: pd.DataFrame,
     levers: pd.DataFrame | None,
     protocol: dict[str, Any],
+    *,
+    steps: pd.DataFrame | None = None,
 ) -> str:
     """bench.md: every table of the run, the ratios measured in it, and the load it ran under.
 
@@ -199,6 +202,9 @@ def markdown_summary(
     protocol
         The tables' sidecar protocol: ``machine``, ``cpus``, ``python``, ``load_average``
         (``start`` and ``end``, 1, 5 and 15 min) and ``seconds`` the whole bench took.
+    steps
+        bench_steps.csv's rows (:func:`~analysis.bench.steps.attribution_table`; None: no
+        section).
 
     Returns
     -------
@@ -211,6 +217,8 @@ def markdown_summary(
     lines += throughput_lines(throughput) + _cost_lines(cost)
     if levers is not None:
         lines += _lever_lines(levers)
+    if steps is not None:
+        lines += _step_lines(steps)
     lines += ["", f"The whole bench took {protocol['seconds']:.0f} s."]
     return "\n".join(lines) + "\n"
 
@@ -324,3 +332,32 @@ def _lever_lines(levers: pd.DataFrame) -> list[str]:
         f"| {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error_t10:.1e} | {r.rhs_evaluations:.3g} |"
         for r in levers.itertuples()
     ]
+
+
+def _step_lines(steps: pd.DataFrame) -> list[str]:
+    """Where the steps go, per tolerance: each surface's steps and their excess, then the totals."""
+    lines = [
+        "",
+        f"Where the steps go (step log of 100 forcing periods after 100 from rest; a step is charged to the "
+        f"surface whose crossing is nearest, within {WINDOW:g} median steps; excess: beyond the step density "
+        "away from any crossing):",
+        "",
+        "| setting | surface | crossings / period | accepted / period | rejected / period | excess accepted "
+        "| excess rejected | share of attempted steps |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in steps.itertuples():
+        lines.append(
+            f"| {r.setting} | {r.surface} | {r.crossings_per_period:.2f} | {r.accepted_per_period:.1f} "
+            f"| {r.rejected_per_period:.1f} | {r.excess_accepted_per_period:.1f} | {r.excess_rejected_per_period:.1f} "
+            f"| {r.attempted_share:.0%} |"
+        )
+    lines.append("")
+    for setting, block in steps.groupby("setting", sort=False):
+        total = attribution_summary(block)
+        lines.append(
+            f"- {setting}: the crossings add {total['excess_accepted']:.1f} accepted and "
+            f"{total['excess_rejected']:.1f} rejected steps per period to {total['accepted']:.1f} and "
+            f"{total['rejected']:.1f}: {total['excess_share']:.0%} of all attempted steps."
+        )
+    return lines

@@ -60,6 +60,8 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     assert (tmp_path / "work_precision.png").stat().st_size > 10_000
     assert "speedup" in result["summary"] and "Ensemble" in result["summary"]
     assert "measured / target" in result["summary"]
+    steps = pd.read_csv(tmp_path / "bench_steps.csv")
+    assert set(steps["setting"]) == {"rtol=1e-07", "rtol=1e-08"} and "Where the steps go" in result["summary"]
     # every column of every bench table is described, with a unit
     for sidecar in tmp_path.glob("bench*.json"):
         for column in json.loads(sidecar.read_text())["columns"]:
@@ -180,3 +182,39 @@ def test_diffrax_reaches_the_reference(model):
     for method in peer.methods:
         y, _ = method.run(1e-10, 10.0)
         np.testing.assert_allclose(y, ref, atol=1e-5, err_msg=method.method)
+
+
+def test_step_attribution_accounts_for_every_step_of_the_window(model):
+    """The charged steps tile the logged window, and add up to the integrator's own counters."""
+    from analysis.bench.steps import AWAY, step_attribution
+    from analysis.engine.integrate import initial_state, run_segment
+    from analysis.engine.solver import Solver
+
+    p, solver, periods = model.default_params(), Solver(rtol=1e-7, atol=1e-9), 20
+    table = step_attribution(model, p, solver, transient_periods=10, periods=periods)
+    assert list(table["surface"]) == [s["name"] for s in model.entry["switches"]] + [AWAY]
+    # the accepted steps cover the window exactly once
+    assert table["time_share"].sum() == pytest.approx(1.0, abs=1e-9)
+    # the integrator's own counters over the same window (C keeps them apart from the log)
+    period, w = model.forcing_period(p), model.work(p)
+    first = run_segment(model, w, 0.0, initial_state(model, None), 10 * period, solver, period=period)
+    seg = run_segment(model, w, first.t, first.y, 30 * period, solver, period=period, h=first.h)
+    assert table["accepted_per_period"].sum() * periods == pytest.approx(seg.n_accepted, abs=1e-6)
+    assert table["rejected_per_period"].sum() * periods == pytest.approx(seg.n_rejected, abs=1e-6)
+    assert table["attempted_share"].sum() == pytest.approx(1.0)
+    # springs are landed on and cost steps; a damper's branch is cut, about one step per crossing
+    springs, dampers = table[table["kind"] == "spring"], table[table["kind"] == "damper"]
+    assert (springs["excess_accepted_per_period"] > 2 * springs["crossings_per_period"]).all()
+    assert (dampers["excess_accepted_per_period"] < 1.5 * dampers["crossings_per_period"]).all()
+
+
+def test_step_attribution_of_a_smooth_model_charges_nothing_to_crossings():
+    from analysis.bench.steps import step_attribution
+    from analysis.engine.solver import Solver
+
+    duffing = load_model("duffing")
+    table = step_attribution(duffing, duffing.default_params(), Solver(), transient_periods=2, periods=5)
+    assert len(table) == 1 and table["attempted_share"].item() == 1.0
+    assert table["excess_accepted_per_period"].item() == 0.0 and table["time_share"].item() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="periods=0"):
+        step_attribution(duffing, duffing.default_params(), Solver(), periods=0)
