@@ -13,7 +13,7 @@ import sympy as sp
 from . import __version__
 from .functions import to_elementary
 from .lagrange import EquationsOfMotion, element_name
-from .paper import TEXT_NOTES, Proof, transcribe
+from .paper import TEXT_NOTES, PrintedEquation, Proof, Transcription, transcribe
 from .spec import ModelSpec, t
 from .statics import at_rest, equilibrium_residual, static_deflections
 
@@ -180,8 +180,28 @@ def halfcar_report(
     str
         The Markdown of ``generated/derivation_report.md``.
     """
-    cm, si = eoms["halfcar"], eoms["halfcar_si"]
-    spec = cm.spec
+    cm = eoms["halfcar"]
+    transcription = transcribe(cm.spec)
+    sections = [
+        _report_header(cm.spec),
+        _specification_section(cm.spec),
+        _lagrangian_section(cm),
+        _printed_equations_section(cm, transcription),
+        _typos_section(transcription),
+        _checks_section(eoms, proofs),
+        _static_deflections_section(eoms),
+        _modes_section(eoms),
+        _codegen_section(operation_counts),
+        _other_specs_section(other),
+    ]
+    unilateral = {name: eom for name, eom in other.items() if eom.spec.contacts or eom.spec.stops}
+    if unilateral:
+        sections.append(contact_section(unilateral))
+    return "\n".join(line for section in sections for line in section).rstrip() + "\n"
+
+
+def _report_header(spec: ModelSpec) -> list[str]:
+    """The title, what generated the report, and the spec's source and fingerprint."""
     out: list[str] = []
     w = out.append
     w("# Derivation audit report")
@@ -193,6 +213,13 @@ def halfcar_report(
     w(f"- source: {spec.reference}")
     w(f"- spec sha256 (`halfcar`): `{spec.fingerprint()}`")
     w("")
+    return out
+
+
+def _specification_section(spec: ModelSpec) -> list[str]:
+    """Section 1: the coordinates, elements and parameters of the half-car spec."""
+    out: list[str] = []
+    w = out.append
     w("## 1. The specification")
     w("")
     w("Coordinates (zero at the static equilibrium):")
@@ -208,6 +235,13 @@ def halfcar_report(
     w("")
     out.extend(parameter_table(spec))
     w("")
+    return out
+
+
+def _lagrangian_section(cm: EquationsOfMotion) -> list[str]:
+    """Section 2: the energies and the generalized forces of the cm reading."""
+    out: list[str] = []
+    w = out.append
     w("## 2. Lagrangian and generalized forces")
     w("")
     w("With $\\ell$ the length unit of eq. (1) ($\\ell = 1/100$ in the cm reading, $1$ in SI), a spring of")
@@ -223,33 +257,54 @@ def halfcar_report(
     for q, Q in zip(cm.q, cm.generalized_forces):
         w(f"$$Q_{{{_latex(q)}}} = {_latex(Q)}$$")
         w("")
+    return out
+
+
+def _printed_equations_section(cm: EquationsOfMotion, tr: Transcription) -> list[str]:
+    """Section 3: the printed definitions, then each of eqs. (7)-(10) printed, corrected and derived."""
+    out: list[str] = []
+    w = out.append
     w("## 3. Derived equations beside the printed ones")
     w("")
-    tr = transcribe(spec)
     w("Printed definitions (Section 2 of the paper, eq. (1) in the cm reading):")
     w("")
     for name, expr in tr.definitions.items():
         w(f"$${sp.latex(sp.Symbol(name))} = {_latex(expr)}$$")
         w("")
-    index = {c.name: i for i, c in enumerate(spec.coordinates)}
     for printed, corrected in zip(tr.printed, tr.corrected):
-        (acc,) = corrected.lhs.atoms(sp.Symbol) & set(cm.qdd)
-        i = index[acc.name.removesuffix("_ddot")]
-        w(f"### Eq. ({printed.number}): {printed.label}")
+        out.extend(_printed_equation(cm, printed, corrected))
+    return out
+
+
+def _printed_equation(cm: EquationsOfMotion, printed: PrintedEquation, corrected: PrintedEquation) -> list[str]:
+    """One equation of Section 3: as printed, corrected (if a typo changed it) and derived."""
+    index = {c.name: i for i, c in enumerate(cm.spec.coordinates)}
+    (acc,) = corrected.lhs.atoms(sp.Symbol) & set(cm.qdd)
+    i = index[acc.name.removesuffix("_ddot")]
+    out: list[str] = []
+    w = out.append
+    w(f"### Eq. ({printed.number}): {printed.label}")
+    w("")
+    w("As printed:")
+    w("")
+    w(f"$${_latex(printed.lhs)} = {_latex(printed.rhs)}$$")
+    w("")
+    if (printed.lhs, printed.rhs) != (corrected.lhs, corrected.rhs):
+        w("Corrected:")
         w("")
-        w("As printed:")
+        w(f"$${_latex(corrected.lhs)} = {_latex(corrected.rhs)}$$")
         w("")
-        w(f"$${_latex(printed.lhs)} = {_latex(printed.rhs)}$$")
-        w("")
-        if (printed.lhs, printed.rhs) != (corrected.lhs, corrected.rhs):
-            w("Corrected:")
-            w("")
-            w(f"$${_latex(corrected.lhs)} = {_latex(corrected.rhs)}$$")
-            w("")
-        w("Derived (Euler-Lagrange, cm reading):")
-        w("")
-        w(f"$${_latex(cm.mass_matrix[i, i] * acc)} = {_latex(to_elementary(cm.forces[i]))}$$")
-        w("")
+    w("Derived (Euler-Lagrange, cm reading):")
+    w("")
+    w(f"$${_latex(cm.mass_matrix[i, i] * acc)} = {_latex(to_elementary(cm.forces[i]))}$$")
+    w("")
+    return out
+
+
+def _typos_section(tr: Transcription) -> list[str]:
+    """Section 4: the table of typos and the remarks on the text."""
+    out: list[str] = []
+    w = out.append
     w("## 4. Typos in the printed equations")
     w("")
     w("| eq. | printed | corrected | reason |")
@@ -262,6 +317,13 @@ def halfcar_report(
     for note in TEXT_NOTES:
         w(f"- {note}")
     w("")
+    return out
+
+
+def _checks_section(eoms: dict[str, EquationsOfMotion], proofs: dict[str, Proof]) -> list[str]:
+    """Section 5: the proof's checks per reading and equation, and the static equilibrium residuals."""
+    out: list[str] = []
+    w = out.append
     w("## 5. Checks")
     w("")
     w(
@@ -287,6 +349,14 @@ def halfcar_report(
         residual = equilibrium_residual(eom)
         w(f"- `{name}`: `{residual}`")
     w("")
+    return out
+
+
+def _static_deflections_section(eoms: dict[str, EquationsOfMotion]) -> list[str]:
+    """Section 6: the static deflections per reading, their values, and which tyre the road lifts off."""
+    cm, si = eoms["halfcar"], eoms["halfcar_si"]
+    out: list[str] = []
+    w = out.append
     w("## 6. Static deflections")
     w("")
     w("From eq. (1) and the static load split: the front suspension carries")
@@ -300,7 +370,7 @@ def halfcar_report(
             w("")
     w("| deflection | cm reading [mm] | SI reading [mm] |")
     w("|---|---|---|")
-    values = {p.symbol: p.default for p in spec.parameters}
+    values = {p.symbol: p.default for p in cm.spec.parameters}
     d_cm = static_deflections(cm.spec)
     d_si = static_deflections(si.spec)
     for (delta, e_cm), e_si in zip(d_cm.items(), d_si.values()):
@@ -308,21 +378,35 @@ def halfcar_report(
         v_si = float(e_si.subs({p.symbol: p.default for p in si.spec.parameters})) * 1e3
         w(f"| ${_latex(delta)}$ | {_fmt(v_cm)} | {_fmt(v_si)} |")
     w("")
-    amplitude = values[spec.param("A").symbol] * 1e3
-    for reading, deflections in (("cm", d_cm), ("SI", d_si)):
-        params = {p.symbol: p.default for p in (cm if reading == "cm" else si).spec.parameters}
-        tyres = [(str(d), float(e.subs(params)) * 1e3) for d, e in deflections.items() if str(d).endswith("1")]
-        below = [name for name, v in tyres if v < amplitude]
-        w(
-            f"- {reading} reading: the road amplitude A = {_fmt(amplitude)} mm exceeds the static tyre "
-            f"deflection of {', '.join(below) if below else 'neither tyre'}"
-            + (
-                ": even with the wheel at rest that tyre spring passes D = 0 (the wheel would leave the road)."
-                if below
-                else "."
-            )
-        )
+    amplitude = values[cm.spec.param("A").symbol] * 1e3
+    for reading, eom, deflections in (("cm", cm, d_cm), ("SI", si, d_si)):
+        w(_tyre_lift_off(reading, eom, deflections, amplitude))
     w("")
+    return out
+
+
+def _tyre_lift_off(
+    reading: str, eom: EquationsOfMotion, deflections: dict[sp.Symbol, sp.Expr], amplitude: float
+) -> str:
+    """The bullet saying which tyres' static deflection the road amplitude (mm) exceeds in one reading."""
+    params = {p.symbol: p.default for p in eom.spec.parameters}
+    tyres = [(str(d), float(e.subs(params)) * 1e3) for d, e in deflections.items() if str(d).endswith("1")]
+    below = [name for name, v in tyres if v < amplitude]
+    return (
+        f"- {reading} reading: the road amplitude A = {_fmt(amplitude)} mm exceeds the static tyre "
+        f"deflection of {', '.join(below) if below else 'neither tyre'}"
+        + (
+            ": even with the wheel at rest that tyre spring passes D = 0 (the wheel would leave the road)."
+            if below
+            else "."
+        )
+    )
+
+
+def _modes_section(eoms: dict[str, EquationsOfMotion]) -> list[str]:
+    """Section 7: the linearised natural frequencies and mode shapes per reading."""
+    out: list[str] = []
+    w = out.append
     w("## 7. Linearised natural frequencies and mode shapes")
     w("")
     w("Undamped, about the static equilibrium, defaults of Table 1. Mode shapes list")
@@ -338,6 +422,13 @@ def halfcar_report(
             cells = " | ".join(_fmt(v, 3) for v in shapes[:, j])
             w(f"| {j + 1} | {_fmt(fr)} | {cells} |")
         w("")
+    return out
+
+
+def _codegen_section(operation_counts: dict[str, dict[str, int]]) -> list[str]:
+    """Section 8: the rewrites between the derived expressions and the C, and the operation counts."""
+    out: list[str] = []
+    w = out.append
     w("## 8. Code generation")
     w("")
     w("The C printed in `generated/` comes from the derived expressions above after value-preserving")
@@ -351,6 +442,13 @@ def halfcar_report(
     for name, counts in operation_counts.items():
         w(f"| `{name}` | {counts['rhs']} | {counts['jacobian']} | {counts['rhs_jmul']} | {counts['prepare']} |")
     w("")
+    return out
+
+
+def _other_specs_section(other: dict[str, EquationsOfMotion]) -> list[str]:
+    """Section 9: each other shipped spec's elements, equations and static equilibrium residual."""
+    out: list[str] = []
+    w = out.append
     w("## 9. The other shipped specs")
     w("")
     for name, eom in other.items():
@@ -363,10 +461,7 @@ def halfcar_report(
             w("")
         w(f"Static equilibrium residual: `{equilibrium_residual(eom)}`")
         w("")
-    unilateral = {name: eom for name, eom in other.items() if eom.spec.contacts or eom.spec.stops}
-    if unilateral:
-        out.extend(contact_section(unilateral))
-    return "\n".join(out).rstrip() + "\n"
+    return out
 
 
 def contact_section(eoms: dict[str, EquationsOfMotion]) -> list[str]:
