@@ -38,7 +38,9 @@ Coordinates are plain real symbols; time derivatives follow the chain rule
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import sympy as sp
 
@@ -362,7 +364,54 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
     def ddt(expr: sp.Expr) -> sp.Expr:
         return time_derivative(expr, q, qd, qdd)
 
-    ell = spec.length_unit
+    kinetic, gravity = _body_energies(spec, ddt)
+    springs = _spring_terms(spec, len(q))
+    dampers = _damper_terms(spec, qd, ddt)
+    n_asymmetric = len(dampers.switches)
+    contacts = _contact_terms(spec, qd, ddt, first_branch=n_asymmetric)
+    stops = _stop_terms(spec, qd, ddt, first_branch=n_asymmetric + len(contacts.switches))
+    external = _external_force_terms(spec, qd, ddt)
+    kinds = (springs, dampers, contacts, stops, external)
+    potential = gravity + sum((kind.potential for kind in kinds), sp.S.Zero)
+    generalized = [sum(terms, sp.S.Zero) for terms in zip(*(kind.generalized for kind in kinds))]
+    mass_matrix, forces, accelerations = _solve_euler_lagrange(kinetic - potential, generalized, q, qd, qdd, ddt)
+    return EquationsOfMotion(
+        spec=spec,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        kinetic=kinetic,
+        potential=potential,
+        generalized_forces=generalized,
+        mass_matrix=mass_matrix,
+        forces=forces,
+        rhs=list(qd) + accelerations,
+        # the branch switches first, numbered in order: asymmetric dampers, contacts, stops
+        switches=dampers.switches + springs.switches + contacts.switches + stops.switches,
+        outputs=springs.outputs + dampers.outputs + contacts.outputs + stops.outputs,
+    )
+
+
+#: ``d/dt`` along the motion (:func:`time_derivative` over a spec's coordinates).
+_TimeDerivative = Callable[[sp.Expr], sp.Expr]
+
+
+class _ElementTerms(NamedTuple):
+    """What one kind of element adds to the equations of motion."""
+
+    potential: sp.Expr
+    generalized: list[sp.Expr]
+    switches: list[Switch]
+    outputs: list[Output]
+
+
+def _virtual_power(force: sp.Expr, velocity: sp.Expr, qd: list[sp.Symbol]) -> list[sp.Expr]:
+    """``Q_i = F d(v)/d(q_i')``: the generalized forces of a force ``F`` acting along ``v``."""
+    return [force * sp.diff(velocity, qdi) for qdi in qd]
+
+
+def _body_energies(spec: ModelSpec, ddt: _TimeDerivative) -> tuple[sp.Expr, sp.Expr]:
+    """The bodies' kinetic energy and their potential energy in gravity."""
     kinetic = sp.S.Zero
     potential = sp.S.Zero
     for body in spec.bodies:
@@ -376,6 +425,13 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
             raise TypeError(body)
         if spec.gravity is not None:
             potential += body.mass * spec.gravity * height
+    return kinetic, potential
+
+
+def _spring_terms(spec: ModelSpec, n_coordinates: int) -> _ElementTerms:
+    """The springs' potential (eq. (1)), their landing switches at ``D = 0`` and outputs."""
+    ell = spec.length_unit
+    potential = sp.S.Zero
     switches: list[Switch] = []
     outputs: list[Output] = []
     for spring in spec.springs:
@@ -387,28 +443,37 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
             Output(f"{name}.deformation", "m", f"{spring.name}: deformation D (eq. (1)), > 0 in tension", d),
             Output(f"{name}.force", "N", f"{spring.name}: tension", spring.k * ell * spow(d / ell, spring.n)),
         ]
+    return _ElementTerms(potential, [sp.S.Zero] * n_coordinates, switches, outputs)
 
-    generalized = [sp.S.Zero] * len(q)
-    n_asymmetric = 0
+
+def _damper_terms(spec: ModelSpec, qd: list[sp.Symbol], ddt: _TimeDerivative) -> _ElementTerms:
+    """The dampers' generalized forces, the branch switches of the asymmetric ones (numbered from 0), outputs."""
+    generalized = [sp.S.Zero] * len(qd)
+    switches: list[Switch] = []
+    outputs: list[Output] = []
     for damper in spec.dampers:
         v = ddt(damper.upper - damper.lower)
-        tension = damper_tension(damper, v, n_asymmetric)
+        tension = damper_tension(damper, v, len(switches))
         if isinstance(damper, AsymmetricDamper):
-            switches.insert(n_asymmetric, Switch(damper.name, "damper", v, index=n_asymmetric))
-            n_asymmetric += 1
+            switches.append(Switch(damper.name, "damper", v, index=len(switches)))
         name = element_name(damper.name)
         outputs += [
             Output(f"{name}.velocity", "m/s", f"{damper.name}: elongation rate, > 0 in rebound", v),
             Output(f"{name}.force", "N", f"{damper.name}: tension", tension),
         ]
-        for i, qdi in enumerate(qd):
-            generalized[i] -= tension * sp.diff(v, qdi)
-    n_branch = n_asymmetric
-    for contact in spec.contacts:
+        generalized = [g - term for g, term in zip(generalized, _virtual_power(tension, v, qd))]
+    return _ElementTerms(sp.S.Zero, generalized, switches, outputs)
+
+
+def _contact_terms(spec: ModelSpec, qd: list[sp.Symbol], ddt: _TimeDerivative, first_branch: int) -> _ElementTerms:
+    """The contacts' generalized forces, their touch-down and clamp switches (two branches each), outputs."""
+    generalized = [sp.S.Zero] * len(qd)
+    switches: list[Switch] = []
+    outputs: list[Output] = []
+    for n, contact in enumerate(spec.contacts):
         d = spring_deformation(spec, contact)
         rate = ddt(contact.elongation)
-        i, j = n_branch, n_branch + 1
-        n_branch += 2
+        i, j = first_branch + 2 * n, first_branch + 2 * n + 1
         push, n_contact = contact_forces(spec, contact, rate, i, j)
         switches += [
             Switch(contact.name, "contact", -d, index=i, exponent=sp.sympify(contact.n), land=True, jump=True),
@@ -425,13 +490,19 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
                 branch(-d, branch(push, 1, 0, j), 0, i),
             ),
         ]
-        for k, qdi in enumerate(qd):
-            generalized[k] += n_contact * sp.diff(rate, qdi)
-    for stop in spec.stops:
+        generalized = [g + term for g, term in zip(generalized, _virtual_power(n_contact, rate, qd))]
+    return _ElementTerms(sp.S.Zero, generalized, switches, outputs)
+
+
+def _stop_terms(spec: ModelSpec, qd: list[sp.Symbol], ddt: _TimeDerivative, first_branch: int) -> _ElementTerms:
+    """The travel stops' generalized forces, their branch switches (one each) and outputs."""
+    generalized = [sp.S.Zero] * len(qd)
+    switches: list[Switch] = []
+    outputs: list[Output] = []
+    for n, stop in enumerate(spec.stops):
         e = stop_penetration(spec, stop)
-        stop_force = branch(e, stop.k * e**2, 0, n_branch)
-        switches.append(Switch(stop.name, "stop", e, index=n_branch))
-        n_branch += 1
+        stop_force = branch(e, stop.k * e**2, 0, first_branch + n)
+        switches.append(Switch(stop.name, "stop", e, index=first_branch + n))
         name = element_name(stop.name)
         pulls = "pulling the ends together" if stop.direction == "rebound" else "pushing the ends apart"
         outputs += [
@@ -439,15 +510,27 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
             Output(f"{name}.force", "N", f"{stop.name}: force k e^2, {pulls}, >= 0", stop_force),
         ]
         tension = stop_force if stop.direction == "rebound" else -stop_force
-        v = ddt(stop.elongation)
-        for k, qdi in enumerate(qd):
-            generalized[k] -= tension * sp.diff(v, qdi)
-    for force in spec.forces:
-        v = ddt(force.height)
-        for i, qdi in enumerate(qd):
-            generalized[i] += force.value * sp.diff(v, qdi)
+        generalized = [g - term for g, term in zip(generalized, _virtual_power(tension, ddt(stop.elongation), qd))]
+    return _ElementTerms(sp.S.Zero, generalized, switches, outputs)
 
-    lagrangian = kinetic - potential
+
+def _external_force_terms(spec: ModelSpec, qd: list[sp.Symbol], ddt: _TimeDerivative) -> _ElementTerms:
+    """The generalized forces of the external forces."""
+    generalized = [sp.S.Zero] * len(qd)
+    for force in spec.forces:
+        generalized = [g + term for g, term in zip(generalized, _virtual_power(force.value, ddt(force.height), qd))]
+    return _ElementTerms(sp.S.Zero, generalized, [], [])
+
+
+def _solve_euler_lagrange(
+    lagrangian: sp.Expr,
+    generalized: list[sp.Expr],
+    q: list[sp.Symbol],
+    qd: list[sp.Symbol],
+    qdd: list[sp.Symbol],
+    ddt: _TimeDerivative,
+) -> tuple[sp.Matrix, list[sp.Expr], list[sp.Expr]]:
+    """``M q'' = forces`` from ``d/dt (dL/dq_i') - dL/dq_i = Q_i``, and the accelerations solving it."""
     residuals = []
     for i, (qi, qdi) in enumerate(zip(q, qd)):
         residuals.append(ddt(sp.diff(lagrangian, qdi)) - sp.diff(lagrangian, qi) - generalized[i])
@@ -461,17 +544,4 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
         accelerations = [forces[i] / mass_matrix[i, i] for i in range(len(q))]
     else:
         accelerations = list(mass_matrix.LUsolve(sp.Matrix(forces)))
-    return EquationsOfMotion(
-        spec=spec,
-        q=q,
-        qd=qd,
-        qdd=qdd,
-        kinetic=kinetic,
-        potential=potential,
-        generalized_forces=generalized,
-        mass_matrix=mass_matrix,
-        forces=forces,
-        rhs=list(qd) + accelerations,
-        switches=switches,
-        outputs=outputs,
-    )
+    return mass_matrix, forces, accelerations
