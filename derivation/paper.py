@@ -157,24 +157,38 @@ def transcribe(spec: ModelSpec, reading: str | None = None) -> Transcription:
     """
     reading = reading or spec.spring_units
     ell = LENGTH_UNITS[reading]
+    s = _paper_symbols(spec)
+    aux = _auxiliary_quantities(s, ell)
+    definitions = {name: aux[name] for name in ("D_bf2", "D_br2", "x_fd", "x_rd", "c_f2", "c_r2")}
+    return Transcription(reading, s, definitions, _printed_equations(s, aux, ell), _typos(s))
+
+
+def _paper_symbols(spec: ModelSpec) -> dict[str, sp.Symbol]:
+    """The paper's symbols by name: parameters, coordinates, static deflections, velocities, accelerations."""
     s = {p.name: p.symbol for p in spec.parameters}
     s.update({c.name: c.symbol for c in spec.coordinates})
     s.update({sp_.deflection.name: sp_.deflection for sp_ in spec.springs})
     for c in spec.coordinates:
         for suffix in ("_dot", "_ddot"):
             s[c.name + suffix] = sp.Symbol(c.name + suffix, real=True)
+    return s
+
+
+def _spring_law(k: sp.Expr, d: sp.Expr, n: sp.Expr, ell: sp.Expr) -> sp.Expr:
+    """Eq. (1), f = k_s sgn(D)|D|^n, in the reading of length unit ``ell``."""
+    return (k * ell) * sp.sign(d / ell) * sp.Abs(d / ell) ** n
+
+
+def _damping_coefficient(c_u: sp.Expr, c_d: sp.Expr, relative_velocity: sp.Expr) -> sp.Expr:
+    """Eq. (3)."""
+    return sp.Piecewise((c_u, relative_velocity >= 0), (c_d, True))
+
+
+def _auxiliary_quantities(s: dict[str, sp.Symbol], ell: sp.Expr) -> dict[str, sp.Expr]:
+    """The quantities eqs. (7)-(10) are written in: roads, deformations, damper velocities and forces."""
     x_b, theta, x_f, x_r = (s[n] for n in ("x_b", "theta", "x_f", "x_r"))
     xb_d, th_d, xf_d, xr_d = (s[n + "_dot"] for n in ("x_b", "theta", "x_f", "x_r"))
     l_f, l_r = s["l_f"], s["l_r"]
-
-    def spring(k: sp.Expr, d: sp.Expr, n: sp.Expr) -> sp.Expr:
-        """Eq. (1), f = k_s sgn(D)|D|^n, in the chosen reading."""
-        return (k * ell) * sp.sign(d / ell) * sp.Abs(d / ell) ** n
-
-    def coefficient(c_u: sp.Expr, c_d: sp.Expr, relative_velocity: sp.Expr) -> sp.Expr:
-        """Eq. (3)."""
-        return sp.Piecewise((c_u, relative_velocity >= 0), (c_d, True))
-
     omega_t = 2 * sp.pi * s["f"] * t
     x_fd = s["A"] * sp.sin(omega_t)  # eq. (5)
     x_rd = s["A"] * sp.sin(omega_t + s["alpha"])  # eq. (6)
@@ -182,15 +196,28 @@ def transcribe(spec: ModelSpec, reading: str | None = None) -> Transcription:
     D_br2 = x_b - s["Delta_sr2"] - x_r + l_r * sp.sin(theta)
     v_f2 = xb_d - xf_d - l_f * th_d * sp.cos(theta)
     v_r2 = xb_d - xr_d + l_r * th_d * sp.cos(theta)
-    c_f2 = coefficient(s["c_f2u"], s["c_f2d"], v_f2)
-    c_r2 = coefficient(s["c_r2u"], s["c_r2d"], v_r2)
-    F_f2 = spring(s["k_f2"], D_bf2, s["n_f2"])
-    F_r2 = spring(s["k_r2"], D_br2, s["n_r2"])
-    d_f1 = x_f - s["Delta_sf1"] - x_fd
-    d_r1 = x_r - s["Delta_sr1"] - x_rd
-    g = s["g"]
+    return {
+        "x_fd": x_fd,
+        "x_rd": x_rd,
+        "D_bf2": D_bf2,
+        "D_br2": D_br2,
+        "v_f2": v_f2,
+        "v_r2": v_r2,
+        "c_f2": _damping_coefficient(s["c_f2u"], s["c_f2d"], v_f2),
+        "c_r2": _damping_coefficient(s["c_r2u"], s["c_r2d"], v_r2),
+        "F_f2": _spring_law(s["k_f2"], D_bf2, s["n_f2"], ell),
+        "F_r2": _spring_law(s["k_r2"], D_br2, s["n_r2"], ell),
+        "d_f1": x_f - s["Delta_sf1"] - x_fd,
+        "d_r1": x_r - s["Delta_sr1"] - x_rd,
+    }
 
-    printed = [
+
+def _printed_equations(s: dict[str, sp.Symbol], aux: dict[str, sp.Expr], ell: sp.Expr) -> list[PrintedEquation]:
+    """Eqs. (7)-(10) exactly as printed, typos included."""
+    theta, xb_d, xf_d, xr_d = s["theta"], s["x_b_dot"], s["x_f_dot"], s["x_r_dot"]
+    l_f, l_r, g = s["l_f"], s["l_r"], s["g"]
+    F_f2, F_r2, c_f2, c_r2, v_f2, v_r2 = (aux[n] for n in ("F_f2", "F_r2", "c_f2", "c_r2", "v_f2", "v_r2"))
+    return [
         PrintedEquation(
             7,
             "heave of the body",
@@ -209,8 +236,8 @@ def transcribe(spec: ModelSpec, reading: str | None = None) -> Transcription:
             s["m_f"] * xf_d,  # printed: a first derivative
             F_f2
             + c_f2 * (xb_d - xf_d - l_f * theta * sp.cos(theta))  # printed: theta, not theta_dot
-            - spring(s["k_f1"], d_f1, s["n_f1"])
-            - s["c_f1"] * (xf_d - sp.diff(x_fd, t))
+            - _spring_law(s["k_f1"], aux["d_f1"], s["n_f1"], ell)
+            - s["c_f1"] * (xf_d - sp.diff(aux["x_fd"], t))
             - s["m_f"] * g,
         ),
         PrintedEquation(
@@ -219,12 +246,17 @@ def transcribe(spec: ModelSpec, reading: str | None = None) -> Transcription:
             s["m_r"] * s["x_r_ddot"],
             F_r2
             + c_r2 * v_r2
-            - spring(s["k_r1"], d_r1, s["n_r1"])
-            - s["c_r1"] * (xr_d - sp.diff(x_rd, t))
+            - _spring_law(s["k_r1"], aux["d_r1"], s["n_r1"], ell)
+            - s["c_r1"] * (xr_d - sp.diff(aux["x_rd"], t))
             - s["m_r"] * g,
         ),
     ]
-    typos = [
+
+
+def _typos(s: dict[str, sp.Symbol]) -> list[Typo]:
+    """The typos in eq. (9) and their corrections."""
+    theta, th_d, xf_d, l_f = s["theta"], s["theta_dot"], s["x_f_dot"], s["l_f"]
+    return [
         Typo(
             9,
             s["m_f"] * xf_d,
@@ -243,15 +275,6 @@ def transcribe(spec: ModelSpec, reading: str | None = None) -> Transcription:
             "the wheel with different forces (Newton's third law).",
         ),
     ]
-    definitions = {
-        "D_bf2": D_bf2,
-        "D_br2": D_br2,
-        "x_fd": x_fd,
-        "x_rd": x_rd,
-        "c_f2": c_f2,
-        "c_r2": c_r2,
-    }
-    return Transcription(reading, s, definitions, printed, typos)
 
 
 @dataclass
