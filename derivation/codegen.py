@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import __version__
+from .functions import spow
 from .lagrange import EquationsOfMotion, Switch, derive
 from .printer import (
     CFunction,
@@ -197,6 +198,8 @@ class _Symbolic:
     switch_gradients: list[sp.Expr]
     switch_time_derivatives: list[sp.Expr]
     outputs: list[sp.Expr]
+    #: per switch i: d f_j / d spow(g_i, n_i) at spow = 0 (index i * N + j), then the n_i (0: none)
+    singular: list[sp.Expr]
     derived_names: list[str]
     derived: list[sp.Expr]
     #: the parameters not frozen: what the printer's rewrites treat as constant
@@ -214,6 +217,7 @@ class _Hoisted:
     switch_gradients: list[sp.Expr]
     switch_time_derivatives: list[sp.Expr]
     outputs: list[sp.Expr]
+    singular: list[sp.Expr]
     #: (c_i, parameter-only expression), stored by model_prepare in w after the parameters
     constants: list[tuple[sp.Symbol, sp.Expr]]
 
@@ -229,6 +233,7 @@ class _Functions:
     switches: CFunction
     switch_gradients: CFunction
     outputs: CFunction
+    singular: CFunction
     derived: CFunction
 
 
@@ -285,6 +290,7 @@ def _symbolic_model(spec: ModelSpec, eom: EquationsOfMotion) -> _Symbolic:
         switch_gradients=[sp.diff(g, v) for g in switch_values for v in state],
         switch_time_derivatives=[sp.diff(g, t) for g in switch_values],
         outputs=[substituted(o.expr) for o in eom.outputs],
+        singular=singular_terms(rhs, switches, switch_values, state),
         derived_names=["forcing_period", *(s.deflection.name for s in spec.preloaded)],
         derived=[sp.sympify(e).subs(frozen) for e in derived],
         free_parameters={p for p in spec.parameter_symbols if p not in frozen},
@@ -311,6 +317,7 @@ def _hoist(symbolic: _Symbolic, *, phase_shifts: bool) -> _Hoisted:
         switch_gradients=prepared(symbolic.switch_gradients),
         switch_time_derivatives=prepared(symbolic.switch_time_derivatives),
         outputs=prepared(symbolic.outputs),
+        singular=prepared(symbolic.singular),
         constants=hoister.definitions,
     )
 
@@ -342,6 +349,7 @@ def _functions(symbolic: _Symbolic, hoisted: _Hoisted, nonzero: list[tuple[int, 
         switches=_switches_function(symbolic.switches, hoisted.switch_values),
         switch_gradients=_switch_gradients_function(hoisted.switch_gradients, hoisted.switch_time_derivatives),
         outputs=_outputs_function(hoisted.outputs),
+        singular=_singular_function(hoisted.singular, len(symbolic.switches), len(symbolic.rhs)),
         derived=_derived_function(symbolic.derived_names, symbolic.derived),
     )
 
@@ -475,6 +483,83 @@ def _outputs_function(outputs: list[sp.Expr]) -> CFunction:
     )
 
 
+def singular_terms(
+    rhs: list[sp.Expr], switches: list[Switch], switch_values: list[sp.Expr], state: list[sp.Symbol]
+) -> list[sp.Expr]:
+    """The leading non-smooth term of ``f`` at each spring's zero crossing: ``b_i spow(g_i, n_i)``.
+
+    Where switch ``i`` is a spring whose force ``spow(lambda g_i, n)`` (``lambda`` a constant,
+    such as a unit scale) appears in the right-hand side, ``b_i = d f / d spow(g_i, n)`` at
+    ``spow = 0``, that is ``lambda |lambda|^(n-1)`` times the derivative in the printed power.
+    The integrator subtracts the part of the solution this term drives near a crossing (see
+    ``analysis/engine/csrc/integrate.c``). Other switches get ``b_i = 0`` and ``n_i = 0``.
+
+    Parameters
+    ----------
+    rhs : list of sympy.Expr
+        The right-hand side, one expression per state.
+    switches : list of Switch
+        The switches, in the generated order.
+    switch_values : list of sympy.Expr
+        Their switching functions ``g_i`` as the generated code evaluates them.
+    state : list of sympy.Symbol
+        The state symbols.
+
+    Returns
+    -------
+    list of sympy.Expr
+        ``b_i`` row by row (``len(switches) * len(state)`` entries), then the exponents ``n_i``.
+    """
+    powers = set().union(set(), *(e.atoms(spow) for e in rhs))
+    coefficients: list[sp.Expr] = []
+    exponents: list[sp.Expr] = []
+    for switch, g in zip(switches, switch_values, strict=True):
+        match = _signed_power_of(powers, g, state) if switch.kind == "spring" else None
+        if match is None:
+            coefficients += [sp.S.Zero] * len(state)
+            exponents.append(sp.S.Zero)
+            continue
+        power, scale = match
+        n = power.args[1]
+        marker = sp.Dummy("spow")
+        factor = scale * sp.Abs(scale) ** (n - 1)
+        coefficients += [sp.diff(e.xreplace({power: marker}), marker).subs(marker, 0) * factor for e in rhs]
+        exponents.append(n)
+    return coefficients + exponents
+
+
+def _signed_power_of(powers: set[sp.Expr], g: sp.Expr, state: list[sp.Symbol]) -> tuple[sp.Expr, sp.Expr] | None:
+    """The ``spow(lambda g, n)`` among ``powers`` with ``lambda`` free of the state and of t, and lambda."""
+    for power in sorted(powers, key=sp.default_sort_key):
+        scale = sp.simplify(power.args[0] / g)
+        if scale != 0 and not (scale.free_symbols & {*state, t}):
+            return power, scale
+    return None
+
+
+def _singular_function(singular: list[sp.Expr], n_switch: int, n_state: int) -> CFunction:
+    """``model_singular``: each switch's coefficient ``b_i`` of ``spow(g_i, n_i)`` in ``f``, and ``n_i``.
+
+    Any branch in ``b_i`` is decided by the signs (``HC_PHYSICAL``), as in ``model_outputs``.
+    """
+    return cse_function(
+        _signature(
+            "model_singular",
+            "double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n",
+        ),
+        "Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none).",
+        [f"b[{k}]" for k in range(n_switch * n_state)] + [f"n[{i}]" for i in range(n_switch)],
+        singular,
+        "x",
+        prologue=[
+            "    (void)t; (void)y; (void)w; (void)b; (void)n;",
+            "    const unsigned mode = HC_PHYSICAL;",
+            "    unsigned unused = 0u, *mismatch = &unused;",
+            _UNUSED_MODE,
+        ],
+    )
+
+
 def _derived_function(names: list[str], derived: list[sp.Expr]) -> CFunction:
     """``model_derived``: the named derived quantities, from the parameters ``p``."""
     return cse_function(
@@ -495,6 +580,7 @@ def _source(spec: ModelSpec, functions: _Functions, step_printer: ModelCPrinter,
         functions.switches,
         functions.switch_gradients,
         functions.outputs,
+        functions.singular,
     )
     rendered = [
         functions.prepare.render(param_printer),
@@ -644,6 +730,8 @@ def _header(
         "double *restrict grad, double *restrict dgdt);",
         "static void model_outputs(double t, const double *restrict y, const double *restrict w, "
         "double *restrict out);",
+        "static inline void model_singular(double t, const double *restrict y, const double *restrict w, "
+        "double *restrict b, double *restrict n);",
         "static void model_derived(const double *restrict p, double *restrict out);",
         "",
         f"#endif /* {guard} */",

@@ -75,6 +75,15 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     out[5] = w[1]*y[1];
 }
 
+/* Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none). */
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n)
+{
+    (void)t; (void)y; (void)w; (void)b; (void)n;
+    const unsigned mode = HC_PHYSICAL;
+    unsigned unused = 0u, *mismatch = &unused;
+    (void)mode; (void)mismatch;
+}
+
 /* Derived quantities: forcing_period, Delta_1, Delta_3. */
 static void model_derived(const double *restrict p, double *restrict out)
 {

@@ -64,6 +64,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt);
 static void model_outputs(double t, const double *restrict y, const double *restrict w, double *restrict out);
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_DUFFING_H */

@@ -44,6 +44,9 @@ static void model_prepare(const double *restrict p, double *restrict w)
     const double q35 = p[5]*q12;
     const double q36 = ((1.0/10.0))*q3;
     const double q37 = ((1.0/10.0))*q18;
+    const double q38 = 10.0*p[6];
+    const double q39 = 10.0*p[7];
+    const double q40 = sqrt(10.0);
     w[24] = q0;
     w[25] = -p[23]*p[0];
     w[26] = -p[4];
@@ -115,6 +118,14 @@ static void model_prepare(const double *restrict p, double *restrict w)
     w[92] = -q26*q37;
     w[93] = q17;
     w[94] = q25;
+    w[95] = -q0*q38;
+    w[96] = q34*q38;
+    w[97] = q15*q38;
+    w[98] = -q0*q39;
+    w[99] = -q35*q39;
+    w[100] = q23*q39;
+    w[101] = -p[8]*q15*q40;
+    w[102] = -p[9]*q23*q40;
 }
 
 /* Right-hand side dy = f(t, y). */
@@ -466,6 +477,70 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     out[13] = w[18]*x14;
     out[14] = x15;
     out[15] = w[19]*x15;
+}
+
+/* Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none). */
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n)
+{
+    (void)t; (void)y; (void)w; (void)b; (void)n;
+    const unsigned mode = HC_PHYSICAL;
+    unsigned unused = 0u, *mismatch = &unused;
+    (void)mode; (void)mismatch;
+    const double x0 = cos(y[1]);
+    b[0] = 0.0;
+    b[1] = 0.0;
+    b[2] = 0.0;
+    b[3] = 0.0;
+    b[4] = 0.0;
+    b[5] = 0.0;
+    b[6] = 0.0;
+    b[7] = 0.0;
+    b[8] = 0.0;
+    b[9] = 0.0;
+    b[10] = 0.0;
+    b[11] = 0.0;
+    b[12] = 0.0;
+    b[13] = 0.0;
+    b[14] = 0.0;
+    b[15] = 0.0;
+    b[16] = 0.0;
+    b[17] = 0.0;
+    b[18] = 0.0;
+    b[19] = 0.0;
+    b[20] = w[95];
+    b[21] = w[96]*x0;
+    b[22] = w[97];
+    b[23] = 0.0;
+    b[24] = 0.0;
+    b[25] = 0.0;
+    b[26] = 0.0;
+    b[27] = 0.0;
+    b[28] = w[98];
+    b[29] = w[99]*x0;
+    b[30] = 0.0;
+    b[31] = w[100];
+    b[32] = 0.0;
+    b[33] = 0.0;
+    b[34] = 0.0;
+    b[35] = 0.0;
+    b[36] = 0.0;
+    b[37] = 0.0;
+    b[38] = w[101];
+    b[39] = 0.0;
+    b[40] = 0.0;
+    b[41] = 0.0;
+    b[42] = 0.0;
+    b[43] = 0.0;
+    b[44] = 0.0;
+    b[45] = 0.0;
+    b[46] = 0.0;
+    b[47] = w[102];
+    n[0] = 0.0;
+    n[1] = 0.0;
+    n[2] = (3.0/2.0);
+    n[3] = (3.0/2.0);
+    n[4] = (5.0/4.0);
+    n[5] = (5.0/4.0);
 }
 
 /* Derived quantities: forcing_period, Delta_sf2, Delta_sr2, Delta_sf1, Delta_sr1. */

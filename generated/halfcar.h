@@ -7,7 +7,7 @@
 #define MODEL_NAME "halfcar"
 #define MODEL_NSTATE 8
 #define MODEL_NPARAM 24
-#define MODEL_NWORK 95
+#define MODEL_NWORK 103
 #define MODEL_NDERIVED 5
 #define MODEL_JAC_NONZEROS 32
 #define MODEL_NSWITCH 6
@@ -104,6 +104,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt);
 static void model_outputs(double t, const double *restrict y, const double *restrict w, double *restrict out);
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_HALFCAR_H */

@@ -84,6 +84,14 @@ static void model_prepare(const double *restrict p, double *restrict w)
     w[78] = q17;
     w[79] = -(5.0/4.0)*p[9];
     w[80] = p[5]*q12;
+    w[81] = -p[6]*q0;
+    w[82] = q5*q6;
+    w[83] = p[6]*q8;
+    w[84] = -p[7]*q0;
+    w[85] = -q5*q7;
+    w[86] = p[7]*q12;
+    w[87] = -p[8]*q8;
+    w[88] = -p[9]*q12;
 }
 
 /* Right-hand side dy = f(t, y). */
@@ -433,6 +441,70 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     out[13] = w[18]*x15;
     out[14] = x16;
     out[15] = w[19]*x16;
+}
+
+/* Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none). */
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n)
+{
+    (void)t; (void)y; (void)w; (void)b; (void)n;
+    const unsigned mode = HC_PHYSICAL;
+    unsigned unused = 0u, *mismatch = &unused;
+    (void)mode; (void)mismatch;
+    const double x0 = cos(y[1]);
+    b[0] = 0.0;
+    b[1] = 0.0;
+    b[2] = 0.0;
+    b[3] = 0.0;
+    b[4] = 0.0;
+    b[5] = 0.0;
+    b[6] = 0.0;
+    b[7] = 0.0;
+    b[8] = 0.0;
+    b[9] = 0.0;
+    b[10] = 0.0;
+    b[11] = 0.0;
+    b[12] = 0.0;
+    b[13] = 0.0;
+    b[14] = 0.0;
+    b[15] = 0.0;
+    b[16] = 0.0;
+    b[17] = 0.0;
+    b[18] = 0.0;
+    b[19] = 0.0;
+    b[20] = w[81];
+    b[21] = w[82]*x0;
+    b[22] = w[83];
+    b[23] = 0.0;
+    b[24] = 0.0;
+    b[25] = 0.0;
+    b[26] = 0.0;
+    b[27] = 0.0;
+    b[28] = w[84];
+    b[29] = w[85]*x0;
+    b[30] = 0.0;
+    b[31] = w[86];
+    b[32] = 0.0;
+    b[33] = 0.0;
+    b[34] = 0.0;
+    b[35] = 0.0;
+    b[36] = 0.0;
+    b[37] = 0.0;
+    b[38] = w[87];
+    b[39] = 0.0;
+    b[40] = 0.0;
+    b[41] = 0.0;
+    b[42] = 0.0;
+    b[43] = 0.0;
+    b[44] = 0.0;
+    b[45] = 0.0;
+    b[46] = 0.0;
+    b[47] = w[88];
+    n[0] = 0.0;
+    n[1] = 0.0;
+    n[2] = (3.0/2.0);
+    n[3] = (3.0/2.0);
+    n[4] = (5.0/4.0);
+    n[5] = (5.0/4.0);
 }
 
 /* Derived quantities: forcing_period, Delta_sf2, Delta_sr2, Delta_sf1, Delta_sr1. */

@@ -10,41 +10,47 @@ static void model_prepare(const double *restrict p, double *restrict w)
     const double q1 = p[11]*p[0];
     const double q2 = ((1.0/100.0))*p[2];
     const double q3 = pow(100.0*q1/p[2], (1.0/p[4]));
-    const double q4 = (1.0/p[1]);
-    const double q5 = 2.0*3.14159265358979323846*p[10];
-    const double q6 = ((1.0/100.0))*p[3];
-    const double q7 = pow(100.0*p[11]*(p[0] + p[1])/p[3], (1.0/p[5]));
-    const double q8 = 100.0*p[9];
-    const double q9 = p[2]*p[4];
-    const double q10 = q0*q9;
+    const double q4 = p[4] - 1.0;
+    const double q5 = (1.0/p[1]);
+    const double q6 = 2.0*3.14159265358979323846*p[10];
+    const double q7 = ((1.0/100.0))*p[3];
+    const double q8 = pow(100.0*p[11]*(p[0] + p[1])/p[3], (1.0/p[5]));
+    const double q9 = 100.0*p[9];
+    const double q10 = p[5] - 1.0;
+    const double q11 = p[2]*p[4];
+    const double q12 = q0*q11;
+    const double q13 = pow(100.0, q4)*p[2];
     w[12] = q0;
     w[13] = -q1;
     w[14] = -q2;
     w[15] = q3;
-    w[16] = p[4] - 1.0;
+    w[16] = q4;
     w[17] = -q3;
-    w[18] = q4;
+    w[18] = q5;
     w[19] = -p[11]*p[1];
     w[20] = -p[8];
-    w[21] = -p[9]*q5;
-    w[22] = q5;
-    w[23] = -q6;
-    w[24] = q7;
-    w[25] = q8;
-    w[26] = p[5] - 1.0;
-    w[27] = -q7;
-    w[28] = -q8;
+    w[21] = -p[9]*q6;
+    w[22] = q6;
+    w[23] = -q7;
+    w[24] = q8;
+    w[25] = q9;
+    w[26] = q10;
+    w[27] = -q8;
+    w[28] = -q9;
     w[29] = q2;
-    w[30] = -q10;
-    w[31] = q10;
+    w[30] = -q12;
+    w[31] = q12;
     w[32] = -q0;
-    w[33] = q4*q9;
-    w[34] = -q9;
+    w[33] = q11*q5;
+    w[34] = -q11;
     w[35] = -p[3]*p[5];
     w[36] = -(1.0/100.0)*q3;
-    w[37] = -(1.0/100.0)*q7;
+    w[37] = -(1.0/100.0)*q8;
     w[38] = -p[9];
-    w[39] = q6;
+    w[39] = q7;
+    w[40] = -q0*q13;
+    w[41] = q13*q5;
+    w[42] = -pow(100.0, q10)*p[3]*q5;
 }
 
 /* Right-hand side dy = f(t, y). */
@@ -180,6 +186,30 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     out[5] = x5*(HC_BRANCH(0, x5) ? w[6] : w[7]);
     out[6] = x6;
     out[7] = w[8]*x6;
+}
+
+/* Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none). */
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n)
+{
+    (void)t; (void)y; (void)w; (void)b; (void)n;
+    const unsigned mode = HC_PHYSICAL;
+    unsigned unused = 0u, *mismatch = &unused;
+    (void)mode; (void)mismatch;
+    b[0] = 0.0;
+    b[1] = 0.0;
+    b[2] = 0.0;
+    b[3] = 0.0;
+    b[4] = 0.0;
+    b[5] = 0.0;
+    b[6] = w[40];
+    b[7] = w[41];
+    b[8] = 0.0;
+    b[9] = 0.0;
+    b[10] = 0.0;
+    b[11] = w[42];
+    n[0] = 0.0;
+    n[1] = w[4];
+    n[2] = w[5];
 }
 
 /* Derived quantities: forcing_period, Delta_s, Delta_t. */

@@ -7,7 +7,7 @@
 #define MODEL_NAME "quarter_car"
 #define MODEL_NSTATE 4
 #define MODEL_NPARAM 12
-#define MODEL_NWORK 40
+#define MODEL_NWORK 43
 #define MODEL_NDERIVED 3
 #define MODEL_JAC_NONZEROS 10
 #define MODEL_NSWITCH 3
@@ -77,6 +77,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt);
 static void model_outputs(double t, const double *restrict y, const double *restrict w, double *restrict out);
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_QUARTER_CAR_H */

@@ -10,52 +10,57 @@ static void model_prepare(const double *restrict p, double *restrict w)
     const double q1 = p[11]*p[0];
     const double q2 = ((1.0/100.0))*p[2];
     const double q3 = pow(100.0*q1/p[2], (1.0/p[4]));
-    const double q4 = pow(100.0*p[11]*(p[0] + p[1])/p[3], (1.0/p[5]));
-    const double q5 = ((1.0/100.0))*q4;
-    const double q6 = 2.0*3.14159265358979323846*p[10];
-    const double q7 = p[9]*q6;
-    const double q8 = 100.0*p[9];
-    const double q9 = 2.0*p[13];
-    const double q10 = 2.0*p[15];
-    const double q11 = p[2]*p[4];
-    const double q12 = p[3]*p[5];
+    const double q4 = p[4] - 1.0;
+    const double q5 = (1.0/p[1]);
+    const double q6 = pow(100.0*p[11]*(p[0] + p[1])/p[3], (1.0/p[5]));
+    const double q7 = ((1.0/100.0))*q6;
+    const double q8 = 2.0*3.14159265358979323846*p[10];
+    const double q9 = p[9]*q8;
+    const double q10 = 100.0*p[9];
+    const double q11 = 2.0*p[13];
+    const double q12 = 2.0*p[15];
+    const double q13 = p[2]*p[4];
+    const double q14 = p[3]*p[5];
+    const double q15 = pow(100.0, q4)*p[2];
     w[16] = q0;
     w[17] = -q1;
     w[18] = -p[15];
     w[19] = -q2;
     w[20] = q3;
-    w[21] = p[4] - 1.0;
+    w[21] = q4;
     w[22] = -q3;
     w[23] = -p[13];
-    w[24] = (1.0/p[1]);
+    w[24] = q5;
     w[25] = -p[11]*p[1];
     w[26] = q2;
-    w[27] = q5;
-    w[28] = q6;
+    w[27] = q7;
+    w[28] = q8;
     w[29] = -p[8];
-    w[30] = -q7;
+    w[30] = -q9;
     w[31] = -(1.0/100.0)*p[3];
-    w[32] = q4;
-    w[33] = q8;
+    w[32] = q6;
+    w[33] = q10;
     w[34] = p[5] - 1.0;
-    w[35] = -q4;
-    w[36] = -q8;
-    w[37] = q9;
+    w[35] = -q6;
+    w[36] = -q10;
+    w[37] = q11;
     w[38] = -p[14];
-    w[39] = -q10;
-    w[40] = -q11;
-    w[41] = -q9;
-    w[42] = q11;
-    w[43] = q10;
+    w[39] = -q12;
+    w[40] = -q13;
+    w[41] = -q11;
+    w[42] = q13;
+    w[43] = q12;
     w[44] = -q0;
     w[45] = -p[12];
-    w[46] = -q12;
+    w[46] = -q14;
     w[47] = -(1.0/100.0)*q3;
-    w[48] = q7;
+    w[48] = q9;
     w[49] = -4.0*(3.14159265358979323846*3.14159265358979323846)*p[9]*p[8]*(p[10]*p[10]);
-    w[50] = q12*q7;
-    w[51] = -q5;
+    w[50] = q14*q9;
+    w[51] = -q7;
     w[52] = -p[9];
+    w[53] = -q0*q15;
+    w[54] = q15*q5;
 }
 
 /* Right-hand side dy = f(t, y). */
@@ -277,6 +282,45 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     out[8] = (HC_BRANCH(3, x10) ? w[12]*(x10*x10) : 0.0);
     out[9] = x11;
     out[10] = (HC_BRANCH(4, x11) ? w[14]*(x11*x11) : 0.0);
+}
+
+/* Leading non-smooth terms: f = ... + b_i spow(g_i, n_i) near g_i = 0; b[i*N + j], n[i] (0: none). */
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n)
+{
+    (void)t; (void)y; (void)w; (void)b; (void)n;
+    const unsigned mode = HC_PHYSICAL;
+    unsigned unused = 0u, *mismatch = &unused;
+    (void)mode; (void)mismatch;
+    b[0] = 0.0;
+    b[1] = 0.0;
+    b[2] = 0.0;
+    b[3] = 0.0;
+    b[4] = 0.0;
+    b[5] = 0.0;
+    b[6] = 0.0;
+    b[7] = 0.0;
+    b[8] = 0.0;
+    b[9] = 0.0;
+    b[10] = 0.0;
+    b[11] = 0.0;
+    b[12] = 0.0;
+    b[13] = 0.0;
+    b[14] = 0.0;
+    b[15] = 0.0;
+    b[16] = 0.0;
+    b[17] = 0.0;
+    b[18] = 0.0;
+    b[19] = 0.0;
+    b[20] = 0.0;
+    b[21] = 0.0;
+    b[22] = w[53];
+    b[23] = w[54];
+    n[0] = 0.0;
+    n[1] = 0.0;
+    n[2] = 0.0;
+    n[3] = 0.0;
+    n[4] = 0.0;
+    n[5] = w[4];
 }
 
 /* Derived quantities: forcing_period, Delta_s, Delta_t. */

@@ -7,7 +7,7 @@
 #define MODEL_NAME "quarter_car_contact"
 #define MODEL_NSTATE 4
 #define MODEL_NPARAM 16
-#define MODEL_NWORK 53
+#define MODEL_NWORK 55
 #define MODEL_NDERIVED 3
 #define MODEL_JAC_NONZEROS 10
 #define MODEL_NSWITCH 6
@@ -87,6 +87,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g);
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt);
 static void model_outputs(double t, const double *restrict y, const double *restrict w, double *restrict out);
+static inline void model_singular(double t, const double *restrict y, const double *restrict w, double *restrict b, double *restrict n);
 static void model_derived(const double *restrict p, double *restrict out);
 
 #endif /* MODEL_QUARTER_CAR_CONTACT_H */
