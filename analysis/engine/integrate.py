@@ -374,6 +374,7 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.state_bound = solver.state_bound or 0.0
     run.period = period
     run.max_steps_per_period = solver.max_steps_per_period or 0
+    run.subtract_singular = int(solver.singular)
     for name, value in LEVERS.items():
         setattr(run, name, value)
     return run

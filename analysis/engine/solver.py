@@ -54,6 +54,14 @@ class Solver:
         Attempted steps allowed within one forcing period before the run is declared stuck
         (None: no limit). The half-car needs about 130 per period at the default tolerance and
         a few thousand at rtol = 1e-13; a run that needs 20 000 has stopped being the model.
+    singular
+        DOP853 with events: near each zero crossing of a power-law spring, integrate the
+        solution less the part its ``sgn(D)|D|^n`` drives (the leading term, in closed form;
+        see the simulation page of the docs). The steps that approach and leave a crossing
+        get longer: on the half-car about a third fewer RHS evaluations at the same
+        tolerance. Off by default: below rtol 1e-7 the error stops following the tolerance
+        (the benchmarks measure both). It acts on the state only: a run that carries tangent
+        vectors (Lyapunov exponents) integrates as without it.
     """
 
     method: str = "dop853"
@@ -65,6 +73,7 @@ class Solver:
     max_step: float | None = None
     state_bound: float | None = 1e6
     max_steps_per_period: int | None = 20_000
+    singular: bool = False
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -85,6 +94,10 @@ class Solver:
             int(self.max_steps_per_period) != self.max_steps_per_period or self.max_steps_per_period < 1
         ):
             raise ValueError(f"max_steps_per_period={self.max_steps_per_period!r}: must be a positive integer or None")
+        if self.singular not in (True, False):
+            raise ValueError(f"singular={self.singular!r}: must be True or False")
+        if self.singular and not (self.method == "dop853" and self.events):
+            raise ValueError("singular=True needs method='dop853' with events=True (it acts at located crossings)")
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as a plain dict (for sidecars and protocols); ``Solver(**d)`` restores it.

@@ -74,6 +74,7 @@ void hc_switch_gradients(double t, const double *y, const double *w, double *gra
 {
     model_switch_gradients(t, y, w, grad, dgdt);
 }
+void hc_singular(double t, const double *y, const double *w, double *b, double *n) { model_singular(t, y, w, b, n); }
 void hc_derived(const double *p, double *out) { model_derived(p, out); }
 void hc_outputs(double t, const double *y, const double *w, double *out) { model_outputs(t, y, w, out); }
 void hc_outputs_many(long n, const double *t, const double *y, const double *w, double *out)
@@ -83,16 +84,107 @@ void hc_outputs_many(long n, const double *t, const double *y, const double *w, 
 
 /* ------------------------------------------------------------ the system ------ */
 
+/* The leading non-smooth part of the solution near spring crossings (subtract_singular).
+ *
+ * Near a zero crossing of spring i at t_c the vector field is f = ... + b_i spow(g_i, n_i)
+ * (model_singular), and g_i = v tau + O(tau^2) with tau = t - t_c. The solution's least smooth
+ * part is then Pi(tau) = beta Phi1(tau) + J beta Phi2(tau), with beta = b_i sgn(v)|v|^n,
+ * J the Jacobian at the crossing, Phi1 = |tau|^(n+1)/(n+1) and Phi2 = sgn(tau)|tau|^(n+2) /
+ * ((n+1)(n+2)) (the first two terms of the variation-of-constants integral of
+ * beta sgn(tau)|tau|^n). A step integrates u = y - Pi, whose vector field
+ * f(t, u + Pi) - Pi' is one power of |tau| smoother than f: on either side of the crossing,
+ * the steps that approach it and leave it can be longer at the same error. Pi is exact
+ * bookkeeping (y = u + Pi at every stage and sample); only its smoothness is approximate.
+ * A term is created when a step's landing target on spring i is known (the approach, from
+ * the dense output the target was located on), kept across the landing with its crossing
+ * time refined by Newton from the landed state (the departure), and dropped once the steps
+ * have grown beyond its distance from the crossing. Changing the terms never needs a new
+ * evaluation: the first stage K[0] = f - Pi' is carried across (carry_first_stage).
+ *
+ * Measured on the half-car: a third fewer RHS evaluations at the same tolerance, but the
+ * error no longer follows the tolerance below rtol 1e-7 (the residual |tau|^(n+1) in u'
+ * misleads DOP853's error estimate over the longer steps), so this is opt-in
+ * (Solver(singular=True)), not the default; and it is not applied when tangent vectors are
+ * carried (subtracting). */
+#define MAXSING 4
+typedef struct {
+    int n;                     /* active terms */
+    int sw[MAXSING];           /* their switch */
+    double tc[MAXSING];        /* crossing time */
+    double expo[MAXSING];      /* n_i */
+    int quarters[MAXSING];     /* quarters_of(n_i) */
+    double inv1[MAXSING], inv2[MAXSING]; /* 1/(n+1), 1/(n+2) */
+    double rate[MAXSING];      /* v = dg_i/dt at the crossing */
+    double beta[MAXSING][NS];  /* b_i sgn(v)|v|^n */
+    double jbeta[MAXSING][NS]; /* J beta */
+} singular_t;
+
+/* n as a whole number of quarters from 1 to 12 (a^n then takes two square roots), else 0. */
+static inline int quarters_of(double n)
+{
+    const double q = 4.0 * n;
+    return (q == floor(q) && q >= 1.0 && q <= 12.0) ? (int)q : 0;
+}
+
+/* a^n, with `quarters` = quarters_of(n) (pow is several times slower than the square roots). */
+static inline double quarter_power(double a, double n, int quarters)
+{
+    if (quarters == 0) return pow(a, n);
+    const double r = sqrt(sqrt(a));
+    double out = r;
+    for (int q = 1; q < quarters; ++q) out *= r;
+    return out;
+}
+
+/* Pi(t) and Pi'(t) of the active terms, added to pi and dpi (either may be NULL). */
+static void singular_offset(const singular_t *S, double t, double *pi, double *dpi)
+{
+    for (int j = 0; j < S->n; ++j) {
+        const double tau = t - S->tc[j], a = fabs(tau);
+        const double an = quarter_power(a, S->expo[j], S->quarters[j]);
+        const double phi0 = copysign(an, tau), phi1 = an * a * S->inv1[j];
+        const double phi2 = copysign(phi1 * a * S->inv2[j], tau);
+        const double *beta = S->beta[j], *jbeta = S->jbeta[j];
+        if (pi)
+            for (int i = 0; i < NS; ++i) pi[i] += beta[i] * phi1 + jbeta[i] * phi2;
+        if (dpi)
+            for (int i = 0; i < NS; ++i) dpi[i] += beta[i] * phi0 + jbeta[i] * phi1;
+    }
+}
+
 typedef struct {
     const double *w;
     int k;              /* tangent vectors */
     int m;              /* length of z */
     unsigned *mismatch; /* branches seen on the other side of their frozen value */
+    const singular_t *sing; /* the terms subtracted (NULL or none active: z holds y itself) */
 } system_t;
+
+/* dz = f(t, z) (with the tangent block when k > 0); with singular terms active z holds
+ * u = y - Pi(t) and dz = f(t, u + Pi) - Pi' (the tangent block sees y). `width` NS: the
+ * state components only. */
+static inline void system_rhs(const system_t *s, double t, const double *z, unsigned mode, double *dz, int width)
+{
+    const int shifted = s->sing != NULL && s->sing->n > 0;
+    double y[NS], dpi[NS];
+    if (shifted) {
+        for (int i = 0; i < NS; ++i) y[i] = z[i], dpi[i] = 0.0;
+        singular_offset(s->sing, t, y, dpi);
+    }
+    const double *state = shifted ? y : z;
+    if (s->k == 0 || width == NS)
+        model_rhs(t, state, s->w, mode, s->mismatch, dz);
+    else
+        model_rhs_jmul(t, state, s->w, mode, s->mismatch, s->k, z + NS, dz, dz + NS, dz + NS + NS * s->k);
+    if (shifted)
+        for (int i = 0; i < NS; ++i) dz[i] -= dpi[i];
+}
 
 static inline void aug_rhs(const system_t *s, double t, const double *z, unsigned mode, double *dz)
 {
-    if (s->k == 0)
+    if (s->sing != NULL && s->sing->n > 0)
+        system_rhs(s, t, z, mode, dz, s->m);
+    else if (s->k == 0)
         model_rhs(t, z, s->w, mode, s->mismatch, dz);
     else
         model_rhs_jmul(t, z, s->w, mode, s->mismatch, s->k, z + NS, dz, dz + NS, dz + NS + NS * s->k);
@@ -140,6 +232,7 @@ typedef struct {
     const double *y_old, *y_new;
     double F[7][ZMAX];
     const double *f_old, *f_new; /* Hermite */
+    const singular_t *sing;      /* the step integrated u = y - Pi: evaluations add Pi back */
 } interp_t;
 
 static void interp_eval(const interp_t *it, double t, double *out, int width)
@@ -154,6 +247,7 @@ static void interp_eval(const interp_t *it, double t, double *out, int width)
             }
             out[i] = it->y_old[i] + v;
         }
+        if (it->sing != NULL && it->sing->n > 0) singular_offset(it->sing, t, out, NULL);
     } else {
         const double x2 = x * x, x3 = x2 * x;
         const double h00 = 2 * x3 - 3 * x2 + 1, h10 = x3 - 2 * x2 + x;
@@ -177,12 +271,13 @@ static void dop853_dense(const system_t *s, interp_t *it, double K[16][ZMAX], co
             ztmp[i] = z[i] + h * acc;
         }
         if (width == NS)
-            model_rhs(t + DOP_C[st] * h, ztmp, s->w, mode, s->mismatch, K[st]);
+            system_rhs(s, t + DOP_C[st] * h, ztmp, mode, K[st], NS);
         else
             aug_rhs(s, t + DOP_C[st] * h, ztmp, mode, K[st]);
     }
     run->n_rhs += 3;
     it->kind = INTERP_DOP853;
+    it->sing = s->sing;
     it->width = width;
     it->t_old = t;
     it->h = h;
@@ -526,7 +621,128 @@ typedef struct {
     interp_t it;
     int dense_ready;        /* it holds the interpolant of the current step (state components) */
     long qr_index;
+    singular_t sing;        /* the singular terms subtracted (subtract_singular) */
+    int approach[MAXSING];  /* term j belongs to the landing target ahead (else to a crossing behind) */
+    double zu[ZMAX], znewu[ZMAX]; /* with terms active: the step's start and end in u = y - Pi */
+    const double *zs;       /* the step's start as the stages see it: z, or zu */
+    double *znews;          /* its end as the stages produce it: znew, or znewu */
 } dop_state;
+
+/* The step's start in the variable the stages integrate: y itself, or u = y - Pi(t). */
+static void step_variables(dop_state *st)
+{
+    if (st->sing.n == 0) {
+        st->zs = st->z;
+        st->znews = st->znew;
+        return;
+    }
+    double pi[NS] = {0.0};
+    singular_offset(&st->sing, st->t, pi, NULL);
+    memcpy(st->zu, st->z, sizeof(double) * st->s.m);
+    for (int i = 0; i < NS; ++i) st->zu[i] -= pi[i];
+    st->zs = st->zu;
+    st->znews = st->znewu;
+}
+
+/* The step's end back in y: znew = u_new + Pi(t_new) (the tangent block is the same in both). */
+static void step_end_state(dop_state *st, double t_new)
+{
+    if (st->znews == st->znew) return;
+    memcpy(st->znew, st->znewu, sizeof(double) * st->s.m);
+    singular_offset(&st->sing, t_new, st->znew, NULL);
+}
+
+/* K[0] = f(t, y) - Pi'(t) carried across a change of the terms without evaluating f again:
+ * call with `before` = Pi'(t) of the terms before the change (singular_slope). */
+static void singular_slope(const dop_state *st, double *dpi)
+{
+    for (int i = 0; i < NS; ++i) dpi[i] = 0.0;
+    singular_offset(&st->sing, st->t, NULL, dpi);
+}
+
+static void carry_first_stage(dop_state *st, const double *before)
+{
+    double after[NS];
+    singular_slope(st, after);
+    for (int i = 0; i < NS; ++i) st->K[0][i] += before[i] - after[i];
+}
+
+static void remove_term(singular_t *S, int *approach, int j)
+{
+    for (int k = j; k + 1 < S->n; ++k) {
+        S->sw[k] = S->sw[k + 1], S->tc[k] = S->tc[k + 1], S->expo[k] = S->expo[k + 1];
+        S->quarters[k] = S->quarters[k + 1], S->inv1[k] = S->inv1[k + 1], S->inv2[k] = S->inv2[k + 1];
+        S->rate[k] = S->rate[k + 1];
+        approach[k] = approach[k + 1];
+        memcpy(S->beta[k], S->beta[k + 1], sizeof(double) * NS);
+        memcpy(S->jbeta[k], S->jbeta[k + 1], sizeof(double) * NS);
+    }
+    S->n--;
+}
+
+/* The term of spring switch i at its crossing near tc, from the state y there (replacing any
+ * term of i). The crossing time is refined by one Newton step on g_i; the first stage K[0]
+ * (at st->t) follows. Returns 1 if the terms changed. */
+static int add_singular_term(dop_state *st, hc_run *run, int i, double tc, const double *y, int approach)
+{
+    singular_t *S = &st->sing;
+    double before[NS];
+    singular_slope(st, before);
+    int changed = 0;
+    for (int j = S->n - 1; j >= 0; --j)
+        if (S->sw[j] == i) remove_term(S, st->approach, j), changed = 1;
+    double b[NSW * NS], expo[NSW], g[NSW], grad[NSW * NS], dgdt[NSW], f[NS], jb[NS], trace;
+    unsigned unused = 0u;
+    model_singular(tc, y, st->s.w, b, expo);
+    if (!(expo[i] > 0.0)) {
+        if (changed) carry_first_stage(st, before);
+        return changed;
+    }
+    const double *bi = b + (size_t)i * NS;
+    model_rhs_jmul(tc, y, st->s.w, st->mode, &unused, 1, bi, f, jb, &trace); /* f and J b_i */
+    model_switches(tc, y, st->s.w, g);
+    model_switch_gradients(tc, y, st->s.w, grad, dgdt);
+    run->n_rhs++;
+    double v = dgdt[i];
+    for (int j = 0; j < NS; ++j) v += grad[(size_t)i * NS + j] * f[j];
+    if (!(fabs(v) > 0.0) || !isfinite(v)) { /* grazing: no power law in tau */
+        if (changed) carry_first_stage(st, before);
+        return changed;
+    }
+    if (S->n == MAXSING) remove_term(S, st->approach, 0);
+    const int j = S->n++;
+    const double amp = copysign(pow(fabs(v), expo[i]), v);
+    S->sw[j] = i, S->tc[j] = tc - g[i] / v, S->expo[j] = expo[i], S->quarters[j] = quarters_of(expo[i]);
+    S->inv1[j] = 1.0 / (expo[i] + 1.0), S->inv2[j] = 1.0 / (expo[i] + 2.0), S->rate[j] = v;
+    st->approach[j] = approach;
+    for (int r = 0; r < NS; ++r) S->beta[j][r] = bi[r] * amp, S->jbeta[j][r] = jb[r] * amp;
+    carry_first_stage(st, before);
+    return 1;
+}
+
+/* Drop the terms no longer worth their cost: an approach term whose target is gone, and a
+ * departure term whose crossing lies more than SINGULAR_REACH next steps behind (K[0]
+ * follows). Returns 1 if any was dropped. Measured on the half-car: reaches of 0.5 to 8 steps
+ * take the same steps, and every stage with a term costs two square roots more, so the term
+ * goes after about one step. */
+#define SINGULAR_REACH 0.5
+static int prune_terms(dop_state *st)
+{
+    singular_t *S = &st->sing;
+    double before[NS];
+    singular_slope(st, before);
+    int dropped = 0;
+    for (int j = S->n - 1; j >= 0; --j) {
+        const int stale = st->approach[j] ? !(st->target < INFINITY && st->target_switch == S->sw[j])
+                                          : st->t - S->tc[j] > SINGULAR_REACH * st->h;
+        if (stale) {
+            remove_term(S, st->approach, j);
+            dropped = 1;
+        }
+    }
+    if (dropped) carry_first_stage(st, before);
+    return dropped;
+}
 
 /* The first crossing inside the step (t, t + h) just computed: its switch (-1: none) and theta. */
 static int first_crossing(dop_state *st, hc_run *run, const double *g1, unsigned seen, int landing, double *theta)
@@ -541,7 +757,7 @@ static int first_crossing(dop_state *st, hc_run *run, const double *g1, unsigned
         const int dip = !crossed && is_branch(i) && ((seen >> i) & 1u);
         if (!crossed && !dip) continue;
         if (!st->dense_ready) {
-            dop853_dense(&st->s, &st->it, st->K, st->z, st->znew, st->t, st->h, st->mode, NS, run);
+            dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
             model_switches(st->t, st->z, st->s.w, g0);
             st->dense_ready = 1;
         }
@@ -573,7 +789,7 @@ static int target_landing(dop_state *st, hc_run *run, const double *g1)
         const int expected = expected_side(i, st->mode, st->side);
         if (on_side(g1[i]) == expected) continue;
         if (!ready) {
-            dop853_dense(&st->s, &st->it, st->K, st->z, st->znew, st->t, st->h, st->mode, NS, run);
+            dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
             model_switches(st->t, st->z, st->s.w, g0);
             ready = 1;
         }
@@ -606,8 +822,44 @@ static void flip_branch(dop_state *st, hc_run *run, int i)
 
 static void restart_stage(dop_state *st, hc_run *run)
 {
-    aug_rhs(&st->s, st->t, st->z, st->mode, st->K[0]);
+    step_variables(st);
+    aug_rhs(&st->s, st->t, st->zs, st->mode, st->K[0]);
     run->n_rhs++;
+}
+
+/* The terms act on the state only: the tangent vectors' own non-smooth part at a crossing
+ * (|D|^(n-1) in the Jacobian) is not subtracted, so runs that carry tangent vectors keep the
+ * plain steps (measured: with the terms, the fundamental matrix over 1 s moved by 1e-5). */
+static inline int subtracting(const hc_run *run) { return run->subtract_singular && run->k == 0; }
+
+/* A landing target on switch i at t_target is set from the current step's interpolant: with
+ * subtract_singular, the approach term of its spring. */
+static void approach_target(dop_state *st, hc_run *run)
+{
+    if (!subtracting(run)) return;
+    double y[NS];
+    interp_eval(&st->it, st->target, y, NS);
+    add_singular_term(st, run, st->target_switch, st->target, y, 1);
+}
+
+/* The step just landed on switch i at st->t: the approach term becomes the departure term, its
+ * crossing time refined by a Newton step on g_i from the landed state (or, without one, a new
+ * term from that state). */
+static void depart_from(dop_state *st, hc_run *run, int i)
+{
+    if (!subtracting(run) || i < 0) return;
+    singular_t *S = &st->sing;
+    for (int j = 0; j < S->n; ++j) {
+        if (S->sw[j] != i || !st->approach[j]) continue;
+        double before[NS], g[NSW];
+        singular_slope(st, before);
+        model_switches(st->t, st->z, st->s.w, g);
+        S->tc[j] = st->t - g[i] / S->rate[j];
+        st->approach[j] = 0;
+        carry_first_stage(st, before);
+        return;
+    }
+    add_singular_term(st, run, i, st->t, st->z, 0);
 }
 
 /* The outcomes of handle_crossing: accept the step as it is; redo it (a branch flipped at its
@@ -632,6 +884,7 @@ static int handle_crossing(dop_state *st, hc_run *run, int first, double theta, 
             st->events = 0; /* give up freezing: the signs decide from here on */
             st->mode = HC_PHYSICAL;
             st->target = INFINITY;
+            st->sing.n = 0;
         }
         restart_stage(st, run);
         return REDO;
@@ -642,10 +895,11 @@ static int handle_crossing(dop_state *st, hc_run *run, int first, double theta, 
         run->n_rejected++;
         log_step(run, st->t, st->h, HC_STEP_OVERSHOT, first);
         st->h = t_event - st->t;
+        approach_target(st, run);
         return REDO;
     }
     /* A branch: the frozen branch is exact up to the crossing; cut the step there. */
-    if (st->s.m > NS) dop853_dense(&st->s, &st->it, st->K, st->z, st->znew, st->t, st->h, st->mode, st->s.m, run);
+    if (st->s.m > NS) dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, st->s.m, run);
     interp_eval(&st->it, t_event, st->znew, st->s.m);
     if (observers_pending(run, t_event)) observe(run, &st->it, t_event, st->znew);
     log_step(run, st->t, t_event - st->t, HC_STEP_CUT, first);
@@ -714,13 +968,15 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
     unsigned mismatch = 0u;
     dop_state st_;
     dop_state *st = &st_;
-    st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), &mismatch};
+    st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), &mismatch, NULL};
     st->events = run->events && MODEL_NSWITCH > 0;
     st->flips_in_place = 0;
     st->qr_index = run->k > 0 ? (long)floor((t0 - run->qr_t0) / run->qr_dt + 1e-9) : 0;
     st->mode = HC_PHYSICAL;
     st->target = INFINITY;
     st->target_switch = -1;
+    st->sing.n = 0;
+    st->s.sing = &st->sing;
     for (int i = 0; i < NSW; ++i) st->side[i] = 0;
     double g1[NSW];
     const int m = st->s.m;
@@ -763,9 +1019,13 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
         if (st->target < INFINITY && st->target - st->t <= h_min) {
             /* A cut at another surface (e.g. an undamped tyre's clamp, which coincides with its
              * touch-down) has already brought the step to its landing target. */
-            if (finish_landing(st, run, st->h)) restart_stage(st, run);
+            const int i = st->target_switch;
+            const int flipped = finish_landing(st, run, st->h);
+            depart_from(st, run, i);
+            if (flipped) restart_stage(st, run);
             continue;
         }
+        if (st->sing.n > 0) prune_terms(st);
         if (run->h_max > 0.0 && st->h > run->h_max) st->h = run->h_max;
         if (st->h < h_min) {
             status = nonfinite_trial ? HC_NONFINITE : HC_STEP_COLLAPSE;
@@ -783,7 +1043,9 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
         mismatch = 0u;
         const double t_start = st->t;
         const double t_new = last ? t_end : (landing ? st->target : st->t + st->h);
-        dop853_stages(&st->s, st->t, st->h, t_new, st->z, st->K, st->znew, st->mode, run);
+        step_variables(st);
+        dop853_stages(&st->s, st->t, st->h, t_new, st->zs, st->K, st->znews, st->mode, run);
+        step_end_state(st, t_new);
         const unsigned seen = mismatch;
         const double err = dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
         if (!isfinite(err) || !state_finite(st->znew)) {
@@ -801,7 +1063,10 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
             rejected_last = 1;
             if (st->events && run->land_on_rejection && !landing) {
                 model_switches(t_new, st->znew, w, g1);
-                if (target_landing(st, run, g1)) continue;
+                if (target_landing(st, run, g1)) {
+                    approach_target(st, run);
+                    continue;
+                }
             }
             st->h *= fmax(min_factor, safety * pow(err, -1.0 / 8.0));
             continue;
@@ -828,13 +1093,17 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
         run->n_accepted++;
         log_step(run, st->t, t_new - st->t, landing ? HC_STEP_LANDED : HC_STEP_ACCEPTED, landing ? st->target_switch : -1);
         if (observers_pending(run, t_new)) {
-            if (!st->dense_ready) dop853_dense(&st->s, &st->it, st->K, st->z, st->znew, st->t, st->h, st->mode, NS, run);
+            if (!st->dense_ready) dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
             observe(run, &st->it, t_new, st->znew);
         }
         memcpy(st->z, st->znew, sizeof(double) * m);
         memcpy(st->K[0], st->K[12], sizeof(double) * m);
         st->t = t_new;
-        if (landing) stale_fsal = finish_landing(st, run, t_new - t_start);
+        if (landing) {
+            const int i = st->target_switch;
+            stale_fsal = finish_landing(st, run, t_new - t_start);
+            depart_from(st, run, i);
+        }
         if (!within_bound(run, st->z)) {
             status = HC_BEYOND_BOUND;
             break;
@@ -899,6 +1168,7 @@ static int integrate_rk4(hc_run *run, const double *w, double t0, double *y, dou
         run->n_accepted++;
         if (observers_pending(run, t_new)) {
             it.kind = INTERP_HERMITE;
+            it.sing = NULL;
             it.t_old = t;
             it.h = hh;
             it.y_old = z;

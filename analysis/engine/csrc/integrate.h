@@ -43,6 +43,9 @@ typedef struct {
                               landing surface is redone to end on the crossing (1) or shrunk (0) */
     int restart_after_cut; /* DOP853 with events: after a cut at a branch surface, bound the next step
                               by the starting-step estimate on the new branch (1) or not (0) */
+    int subtract_singular; /* DOP853 with events: near a spring's zero crossing, integrate
+                              u = y - Pi(t), the solution less the part its sgn(D)|D|^n drives (1),
+                              or y itself (0; the default) */
 
     /* --- divergence guards ------------------------------------------------------ */
     double state_bound;    /* |y_i| beyond it is a divergence (0 = no bound) */
@@ -95,6 +98,8 @@ void hc_rhs_jmul(double t, const double *y, const double *w, int k, const double
                  double *dy, double *dphi, double *trace);
 void hc_switches(double t, const double *y, const double *w, double *g);
 void hc_switch_gradients(double t, const double *y, const double *w, double *grad, double *dgdt);
+/* Each switch's leading non-smooth term f = ... + b_i spow(g_i, n_i): b[i*N + j], n[i] (0: none). */
+void hc_singular(double t, const double *y, const double *w, double *b, double *n);
 void hc_derived(const double *p, double *out);
 void hc_outputs(double t, const double *y, const double *w, double *out);
 /* The outputs at n samples: t[n], y[n x NSTATE] -> out[n x NOUTPUT] (row-major). */
