@@ -180,7 +180,7 @@ def reference_state(model: Model, p: dict[str, float]) -> np.ndarray:
 def our_methods(
     model: Model, p: dict[str, float], *, rtols: Sequence[float], rk4_steps: Sequence[int], long_all: bool
 ) -> list[Method]:
-    """Our DOP853 (switching surfaces located) over ``rtols`` and RK4 over ``rk4_steps`` per period.
+    """Our DOP853 (switching surfaces located; also with ``Solver(singular=True)``) over ``rtols`` and RK4.
 
     ``long_all``: (b) runs every setting (so that (b) has ours at each accuracy); otherwise only
     the default tolerance and 200 RK4 steps per period.
@@ -202,8 +202,8 @@ def our_methods(
     Returns
     -------
     list of Method
-        Our DOP853 (switching surfaces located) and our RK4, both reporting their RHS
-        evaluations.
+        Our DOP853 (switching surfaces located), the same with the spring crossings' singular
+        terms subtracted, and our RK4, all reporting their RHS evaluations.
     """
     w = model.work(p)
     period = model.forcing_period(p)
@@ -211,6 +211,11 @@ def our_methods(
 
     def dop853(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
         seg = run_segment(model, w, 0.0, y0, t_end, Solver("dop853", rtol, rtol * ATOL_PER_RTOL), period=period)
+        return seg.y, seg.n_rhs
+
+    def singular(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
+        solver = Solver("dop853", rtol, rtol * ATOL_PER_RTOL, singular=True)
+        seg = run_segment(model, w, 0.0, y0, t_end, solver, period=period)
         return seg.y, seg.n_rhs
 
     def rk4(steps: int, t_end: float) -> tuple[np.ndarray, float]:
@@ -221,6 +226,7 @@ def our_methods(
     long_steps = tuple(rk4_steps) if long_all else tuple(n for n in rk4_steps if n == Solver().steps_per_period)
     return [
         Method("ours", "DOP853 (events)", dop853, tuple(rtols), long_rtols),
+        Method("ours", "DOP853 (events, singular terms)", singular, tuple(rtols), long_rtols),
         Method("ours", "RK4", rk4, tuple(rk4_steps), long_steps, label=lambda n: f"{n} steps/period"),
     ]
 
