@@ -58,10 +58,10 @@ class Solver:
         DOP853 with events: near each zero crossing of a power-law spring, integrate the
         solution less the part its ``sgn(D)|D|^n`` drives (the leading term, in closed form;
         see the simulation page of the docs). The steps that approach and leave a crossing
-        get longer: on the half-car about a third fewer RHS evaluations at the same
-        tolerance. Off by default: below rtol 1e-7 the error stops following the tolerance
-        (the benchmarks measure both). It acts on the state only: a run that carries tangent
-        vectors (Lyapunov exponents) integrates as without it.
+        get longer, so fewer RHS evaluations reach a tolerance. Off by default: the error
+        follows the tolerance less closely (the bench and the convergence ladder measure
+        both). It acts on the state only: a run that carries tangent vectors (Lyapunov
+        exponents) integrates as without it.
     """
 
     method: str = "dop853"

@@ -39,7 +39,8 @@ def _rhs(model, w, t, y):
     return dy
 
 
-@pytest.mark.parametrize("name", ["halfcar", "quarter_car"])  # exponents frozen, and read at run time
+# exponents frozen, read at run time (quarter_car), and springs beside contacts and stops
+@pytest.mark.parametrize("name", ["halfcar", "quarter_car", "halfcar_contact", "quarter_car_contact"])
 def test_singular_coefficients_are_the_vector_fields_own(name):
     model = load_model(name)
     p = model.default_params()
@@ -119,14 +120,26 @@ def test_singular_leaves_runs_with_tangent_vectors_alone(halfcar):
     assert abs(s.exponents.sum() - s.mean_trace) <= 1e-6 * abs(s.mean_trace)
 
 
-def test_singular_runs_on_the_car_that_leaves_the_road():
+def test_singular_terms_take_the_steps_out_of_the_spring_crossings(halfcar):
+    """The steps each spring crossing adds (beyond the density away from any crossing) fall."""
+    from analysis.bench.steps import step_attribution
+
+    model, p, _, _ = halfcar
+    plain = step_attribution(model, p, Solver(rtol=1e-7, atol=1e-9), transient_periods=10, periods=40)
+    shifted = step_attribution(model, p, Solver(rtol=1e-7, atol=1e-9, singular=True), transient_periods=10, periods=40)
+    springs = plain["kind"] == "spring"
+    excess = ["excess_accepted_per_period", "excess_rejected_per_period"]
+    assert shifted.loc[springs, excess].to_numpy().sum() < 0.6 * plain.loc[springs, excess].to_numpy().sum()
+
+
+def test_singular_terms_do_not_stall_the_tumbling_contact_car():
+    """An approach term whose crossing never came once stalled this run at t = 315 s (steps of 1e-8 s)."""
     model = load_model("halfcar_contact")
     p = model.default_params()
     w, period = model.work(p), model.forcing_period(p)
-    y0 = np.zeros(model.n_state)
-    ref = run_segment(model, w, 0.0, y0, 2.0, REFERENCE, period=period).y
-    on = run_segment(model, w, 0.0, y0, 2.0, Solver(rtol=1e-10, atol=1e-12, singular=True), period=period)
-    assert np.abs(on.y - ref).max() < 1e-6
+    solver = Solver(rtol=1e-6, atol=1e-8, singular=True)
+    end = run_segment(model, w, 0.0, np.zeros(model.n_state), 400.0, solver, period=period)
+    assert end.t == pytest.approx(400.0)
 
 
 def test_singular_needs_located_crossings():

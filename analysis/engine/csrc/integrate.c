@@ -87,25 +87,27 @@ void hc_outputs_many(long n, const double *t, const double *y, const double *w, 
 /* The leading non-smooth part of the solution near spring crossings (subtract_singular).
  *
  * Near a zero crossing of spring i at t_c the vector field is f = ... + b_i spow(g_i, n_i)
- * (model_singular), and g_i = v tau + O(tau^2) with tau = t - t_c. The solution's least smooth
- * part is then Pi(tau) = beta Phi1(tau) + J beta Phi2(tau), with beta = b_i sgn(v)|v|^n,
- * J the Jacobian at the crossing, Phi1 = |tau|^(n+1)/(n+1) and Phi2 = sgn(tau)|tau|^(n+2) /
- * ((n+1)(n+2)) (the first two terms of the variation-of-constants integral of
- * beta sgn(tau)|tau|^n). A step integrates u = y - Pi, whose vector field
- * f(t, u + Pi) - Pi' is one power of |tau| smoother than f: on either side of the crossing,
- * the steps that approach it and leave it can be longer at the same error. Pi is exact
- * bookkeeping (y = u + Pi at every stage and sample); only its smoothness is approximate.
+ * (model_singular), and g_i = v tau + O(tau^2) with tau = t - t_c, so f carries the forcing
+ * beta sgn(tau)|tau|^n, beta = b_i sgn(v)|v|^n, and the solution its response. A step
+ * integrates u = y - Pi with Pi(tau) = beta Phi1(tau) + J beta Phi2(tau), J the Jacobian at
+ * the crossing, Phi1 = |tau|^(n+1)/(n+1) and Phi2 = sgn(tau)|tau|^(n+2) / ((n+1)(n+2)):
+ * Phi1' = sgn(tau)|tau|^n and Phi2' = Phi1 on both sides of the crossing. Phi1 removes the
+ * forcing from u' = f(t, u + Pi) - Pi'; what remains non-smooth is of order |tau|^(n+1)
+ * (J beta Phi1, which the Phi2 term removes, saving a few steps more, and the parts this
+ * expansion leaves out: the curvature of g along the flow and the change of b_i along it).
+ * So u is one power of |tau| smoother than y, and the steps that approach and leave the
+ * crossing can be longer at the same error. Pi is exact bookkeeping (y = u + Pi at every stage and sample); only the
+ * smoothness it buys is approximate.
  * A term is created when a step's landing target on spring i is known (the approach, from
  * the dense output the target was located on), kept across the landing with its crossing
  * time refined by Newton from the landed state (the departure), and dropped once the steps
  * have grown beyond its distance from the crossing. Changing the terms never needs a new
  * evaluation: the first stage K[0] = f - Pi' is carried across (carry_first_stage).
  *
- * Measured on the half-car: a third fewer RHS evaluations at the same tolerance, but the
- * error no longer follows the tolerance below rtol 1e-7 (the residual |tau|^(n+1) in u'
- * misleads DOP853's error estimate over the longer steps), so this is opt-in
- * (Solver(singular=True)), not the default; and it is not applied when tangent vectors are
- * carried (subtracting). */
+ * Opt-in (Solver(singular=True)): the residual |tau|^(n+1) misleads DOP853's error estimate
+ * over the longer steps, so the error follows the tolerance less closely than without the
+ * terms (the convergence ladder and the bench's work-precision rows show both). It is not
+ * applied when tangent vectors are carried (subtracting). */
 #define MAXSING 4
 typedef struct {
     int n;                     /* active terms */
@@ -233,6 +235,7 @@ typedef struct {
     double F[7][ZMAX];
     const double *f_old, *f_new; /* Hermite */
     const singular_t *sing;      /* the step integrated u = y - Pi: evaluations add Pi back */
+    singular_t sing_step;        /* the terms as they were over this step (sing points here) */
 } interp_t;
 
 static void interp_eval(const interp_t *it, double t, double *out, int width)
@@ -277,7 +280,11 @@ static void dop853_dense(const system_t *s, interp_t *it, double K[16][ZMAX], co
     }
     run->n_rhs += 3;
     it->kind = INTERP_DOP853;
-    it->sing = s->sing;
+    it->sing = NULL;
+    if (s->sing != NULL && s->sing->n > 0) { /* a copy: the terms may change before it is read */
+        it->sing_step = *s->sing;
+        it->sing = &it->sing_step;
+    }
     it->width = width;
     it->t_old = t;
     it->h = h;
@@ -660,6 +667,13 @@ static void singular_slope(const dop_state *st, double *dpi)
     singular_offset(&st->sing, st->t, NULL, dpi);
 }
 
+/* f(t, y) at st->t from the first stage, K[0] + Pi'(t) (K[0] itself without terms). */
+static void state_slope(const dop_state *st, double *f)
+{
+    singular_slope(st, f);
+    for (int i = 0; i < NS; ++i) f[i] += st->K[0][i];
+}
+
 static void carry_first_stage(dop_state *st, const double *before)
 {
     double after[NS];
@@ -720,28 +734,37 @@ static int add_singular_term(dop_state *st, hc_run *run, int i, double tc, const
     return 1;
 }
 
-/* Drop the terms no longer worth their cost: an approach term whose target is gone, and a
- * departure term whose crossing lies more than SINGULAR_REACH next steps behind (K[0]
- * follows). Returns 1 if any was dropped. Measured on the half-car: reaches of 0.5 to 8 steps
- * take the same steps, and every stage with a term costs two square roots more, so the term
- * goes after about one step. */
+/* Drop the terms no longer worth their cost: an approach term whose target is gone or lies
+ * more than SINGULAR_AHEAD steps ahead, and a departure term whose crossing lies more than SINGULAR_REACH next steps behind (K[0]
+ * follows). Returns 1 if any was dropped. On the half-car, longer reaches did not save steps,
+ * while every stage with a term costs two square roots more; so a departure term goes after
+ * about one step. */
 #define SINGULAR_REACH 0.5
+/* An approach term whose crossing lies more than this many steps ahead is dropped: the steps
+ * have shrunk for another reason (a stop engaging, say), the crossing its target predicted
+ * may not come, and a power law centred on a crossing that does not come is itself a kink
+ * in u (seen on the tumbling contact car: the steps collapsed to 1e-8 s behind such a term). */
+#define SINGULAR_AHEAD 8.0
+static int stale_term(const dop_state *st, int j)
+{
+    const singular_t *S = &st->sing;
+    if (!st->approach[j]) return st->t - S->tc[j] > SINGULAR_REACH * st->h;
+    const int target_gone = !(st->target < INFINITY && st->target_switch == S->sw[j]);
+    return target_gone || S->tc[j] - st->t > SINGULAR_AHEAD * st->h;
+}
+
 static int prune_terms(dop_state *st)
 {
     singular_t *S = &st->sing;
+    int any = 0;
+    for (int j = 0; j < S->n; ++j) any |= stale_term(st, j);
+    if (!any) return 0;
     double before[NS];
     singular_slope(st, before);
-    int dropped = 0;
-    for (int j = S->n - 1; j >= 0; --j) {
-        const int stale = st->approach[j] ? !(st->target < INFINITY && st->target_switch == S->sw[j])
-                                          : st->t - S->tc[j] > SINGULAR_REACH * st->h;
-        if (stale) {
-            remove_term(S, st->approach, j);
-            dropped = 1;
-        }
-    }
-    if (dropped) carry_first_stage(st, before);
-    return dropped;
+    for (int j = S->n - 1; j >= 0; --j)
+        if (stale_term(st, j)) remove_term(S, st->approach, j);
+    carry_first_stage(st, before);
+    return 1;
 }
 
 /* The first crossing inside the step (t, t + h) just computed: its switch (-1: none) and theta. */
@@ -828,8 +851,8 @@ static void restart_stage(dop_state *st, hc_run *run)
 }
 
 /* The terms act on the state only: the tangent vectors' own non-smooth part at a crossing
- * (|D|^(n-1) in the Jacobian) is not subtracted, so runs that carry tangent vectors keep the
- * plain steps (measured: with the terms, the fundamental matrix over 1 s moved by 1e-5). */
+ * (|D|^(n-1) in the Jacobian) is not subtracted, and the longer steps would integrate it
+ * less accurately; so runs that carry tangent vectors keep the plain steps. */
 static inline int subtracting(const hc_run *run) { return run->subtract_singular && run->k == 0; }
 
 /* A landing target on switch i at t_target is set from the current step's interpolant: with
@@ -917,7 +940,9 @@ static int handle_crossing(dop_state *st, hc_run *run, int first, double theta, 
     if (run->restart_after_cut) {
         /* The new branch may need a much shorter step than the old one (a travel stop engaging at
          * speed): start it with the starting-step estimate from its own vector field. */
-        const double h_new = initial_step(&st->s, st->t, st->z, st->K[0], st->h, run->rtol, run->atol, st->mode);
+        double f0[NS];
+        state_slope(st, f0);
+        const double h_new = initial_step(&st->s, st->t, st->z, f0, st->h, run->rtol, run->atol, st->mode);
         run->n_rhs++;
         st->h = fmin(st->h, h_new);
     }
@@ -947,7 +972,9 @@ static int finish_landing(dop_state *st, hc_run *run, double h_last)
         double grad[NSW * NS], dgdt[NSW];
         model_switch_gradients(st->t, st->z, st->s.w, grad, dgdt);
         double rate = dgdt[i];
-        for (int j = 0; j < NS; ++j) rate += grad[(size_t)i * NS + j] * st->K[0][j];
+        double f[NS];
+        state_slope(st, f);
+        for (int j = 0; j < NS; ++j) rate += grad[(size_t)i * NS + j] * f[j];
         const double remaining = -g[i] / rate;
         const double h_tiny = 64.0 * (nextafter(st->t, INFINITY) - st->t) + 1e-10 * h_last;
         if (remaining > h_tiny) { /* short of the surface: land again (else within rounding of it) */
@@ -1025,8 +1052,8 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
             if (flipped) restart_stage(st, run);
             continue;
         }
-        if (st->sing.n > 0) prune_terms(st);
         if (run->h_max > 0.0 && st->h > run->h_max) st->h = run->h_max;
+        if (st->sing.n > 0) prune_terms(st);
         if (st->h < h_min) {
             status = nonfinite_trial ? HC_NONFINITE : HC_STEP_COLLAPSE;
             break;
