@@ -78,7 +78,9 @@ def step_attribution(
     names = np.array(STEP_KINDS)[steps[:, 2].astype(int)]
     advancing, crossing = np.isin(names, ADVANCING), np.isin(names, CROSSING)
     away = owner == -1
-    density = np.sum(away & advancing) / np.sum(steps[away & advancing, 1])  # accepted steps per second
+    away_time = float(np.sum(steps[away & advancing, 1]))
+    # accepted steps per second away from any crossing (none away: all steps are excess)
+    density = np.sum(away & advancing) / away_time if away_time > 0 else 0.0
     rejected_per_accepted = np.sum(away & ~advancing) / max(1, np.sum(away & advancing))
     period = model.forcing_period(p)
     rows = []
@@ -136,7 +138,12 @@ def _nearest_crossing(steps: np.ndarray, n_surfaces: int) -> np.ndarray:
     return owner
 
 
-def attribution_table(model: Model, p: dict[str, float], rtols: tuple[float, ...] = (1e-7, 1e-8)) -> pd.DataFrame:
+def attribution_table(
+    model: Model,
+    p: dict[str, float],
+    rtols: tuple[float, ...] = (1e-7, 1e-8),
+    singular_rtols: tuple[float, ...] = (1e-7,),
+) -> pd.DataFrame:
     """bench_steps.csv: :func:`step_attribution` at each tolerance (``atol = rtol * 1e-2``), one block each.
 
     Parameters
@@ -146,17 +153,24 @@ def attribution_table(model: Model, p: dict[str, float], rtols: tuple[float, ...
     p
         Its parameters by name.
     rtols
-        The tolerances.
+        The tolerances of the default solver.
+    singular_rtols
+        The tolerances with ``Solver(singular=True)`` (the spring crossings' singular terms
+        subtracted), setting ``rtol=... singular``.
 
     Returns
     -------
     pandas.DataFrame
         The attribution rows with a ``setting`` column first.
     """
+    runs = [(rtol_label(r), Solver("dop853", r, r * ATOL_PER_RTOL)) for r in rtols]
+    runs += [
+        (f"{rtol_label(r)} singular", Solver("dop853", r, r * ATOL_PER_RTOL, singular=True)) for r in singular_rtols
+    ]
     blocks = []
-    for rtol in rtols:
-        block = step_attribution(model, p, Solver("dop853", rtol, rtol * ATOL_PER_RTOL))
-        blocks.append(block.assign(setting=rtol_label(rtol))[["setting", *block.columns]])
+    for setting, solver in runs:
+        block = step_attribution(model, p, solver)
+        blocks.append(block.assign(setting=setting)[["setting", *block.columns]])
     return pd.concat(blocks, ignore_index=True)
 
 

@@ -61,7 +61,8 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     assert "speedup" in result["summary"] and "Ensemble" in result["summary"]
     assert "measured / target" in result["summary"]
     steps = pd.read_csv(tmp_path / "bench_steps.csv")
-    assert set(steps["setting"]) == {"rtol=1e-07", "rtol=1e-08"} and "Where the steps go" in result["summary"]
+    assert set(steps["setting"]) == {"rtol=1e-07", "rtol=1e-08", "rtol=1e-07 singular"}
+    assert "Where the steps go" in result["summary"]
     # every column of every bench table is described, with a unit
     for sidecar in tmp_path.glob("bench*.json"):
         for column in json.loads(sidecar.read_text())["columns"]:
@@ -187,7 +188,7 @@ def test_diffrax_reaches_the_reference(model):
 def test_step_attribution_accounts_for_every_step_of_the_window(model):
     """The charged steps tile the logged window, and add up to the integrator's own counters."""
     from analysis.bench.steps import AWAY, step_attribution
-    from analysis.engine.integrate import initial_state, run_segment
+    from analysis.engine.integrate import STEP_KINDS, initial_state, run_segment
     from analysis.engine.solver import Solver
 
     p, solver, periods = model.default_params(), Solver(rtol=1e-7, atol=1e-9), 20
@@ -198,9 +199,10 @@ def test_step_attribution_accounts_for_every_step_of_the_window(model):
     # the integrator's own counters over the same window (C keeps them apart from the log)
     period, w = model.forcing_period(p), model.work(p)
     first = run_segment(model, w, 0.0, initial_state(model, None), 10 * period, solver, period=period)
-    seg = run_segment(model, w, first.t, first.y, 30 * period, solver, period=period, h=first.h)
+    seg = run_segment(model, w, first.t, first.y, 30 * period, solver, period=period, h=first.h, step_log=10**5)
+    flips = int(np.sum(seg.steps[:, 2] == STEP_KINDS.index("flipped")))  # redone, but not in n_rejected
     assert table["accepted_per_period"].sum() * periods == pytest.approx(seg.n_accepted, abs=1e-6)
-    assert table["rejected_per_period"].sum() * periods == pytest.approx(seg.n_rejected, abs=1e-6)
+    assert table["rejected_per_period"].sum() * periods == pytest.approx(seg.n_rejected + flips, abs=1e-6)
     assert table["attempted_share"].sum() == pytest.approx(1.0)
     # springs are landed on and cost steps; a damper's branch is cut, about one step per crossing
     springs, dampers = table[table["kind"] == "spring"], table[table["kind"] == "damper"]
