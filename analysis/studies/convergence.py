@@ -2,7 +2,9 @@
 
 The paper says its step size "was verified to ensure no such results were
 generated as a result of time discretization". This study shows it for ours:
-for DOP853 at a ladder of tolerances and RK4 at a ladder of steps per period,
+for DOP853 at a ladder of tolerances (also with the spring crossings' singular terms
+subtracted, ``Solver(singular=True)``: method ``dop853 singular``) and RK4 at a ladder of
+steps per period,
 
 * ``err_t10``: the trajectory error at t = 10 s against a reference run
   (DOP853, rtol 1e-13) from the same zero initial state;
@@ -42,6 +44,8 @@ from .base import Context, Study, StudyResult, Writer, parse_assignments
 from .plotting import log_ticks, new_figure, save
 
 DOP853_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+#: the rungs of DOP853 with the singular terms subtracted (its error control weakens below 1e-7)
+SINGULAR_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9)
 RK4_STEPS = (100, 200, 400, 800, 1600)
 REFERENCE = Solver("dop853", 1e-13, 1e-15)
 
@@ -64,7 +68,9 @@ def convergence_columns(model: Model, coordinate: str) -> dict[str, Column]:
     unit = model.unit(coordinate)
     mixed = "state units"  # a maximum over the state components, each in its own unit
     return {
-        "method": Column("-", "the integrator (dop853, rk4) or the reference"),
+        "method": Column(
+            "-", "the integrator (dop853, dop853 singular: with Solver(singular=True), rk4) or the reference"
+        ),
         "rtol": Column("1", "relative tolerance of DOP853 (atol = rtol / 100)", EXACT),
         "steps_per_period": Column("1", "RK4 steps per forcing period", COUNT, "RK4 steps per period"),
         "wall_s_section": Column("s", "wall time of one section run", ERROR, "wall time of a section run"),
@@ -106,6 +112,7 @@ def convergence_ladder(
     *,
     rtols: Sequence[float] = DOP853_RTOLS,
     rk4_steps: Sequence[int] = RK4_STEPS,
+    singular_rtols: Sequence[float] = SINGULAR_RTOLS,
     n_periods: int = 1440,
     keep: int = 250,
     periodic: Mapping[str, float] | None = None,
@@ -120,6 +127,9 @@ def convergence_ladder(
         The model and the (chaotic) parameters.
     rtols, rk4_steps
         DOP853 tolerances (atol = rtol / 100) and RK4 steps per forcing period.
+    singular_rtols
+        DOP853 tolerances with ``singular=True`` (lambda_1 carries a tangent vector, so its
+        rungs integrate as without the terms).
     n_periods, keep
         The section protocol: strobe states of the last ``keep`` of ``n_periods`` periods.
     periodic
@@ -138,7 +148,9 @@ def convergence_ladder(
     periodic_p = model.params(p, **periodic) if periodic is not None else None
     column = model.state_names.index(coordinate or model.section_coordinate)
     ref = _references(model, p, periodic_p, column, n_periods, keep)
-    settings = [Solver("dop853", r, r * 1e-2) for r in rtols] + [Solver("rk4", steps_per_period=n) for n in rk4_steps]
+    settings = [Solver("dop853", r, r * 1e-2) for r in rtols]
+    settings += [Solver("dop853", r, r * 1e-2, singular=True) for r in singular_rtols]
+    settings += [Solver("rk4", steps_per_period=n) for n in rk4_steps]
     rows = [_rung(model, p, periodic_p, solver, ref, column, n_periods, keep, lyapunov_periods) for solver in settings]
     lam = lyapunov_spectrum(
         model, p, n_transient_periods=200, n_periods=lyapunov_periods, n_exponents=1, solver=REFERENCE
@@ -206,7 +218,7 @@ def _rung(
     )
     th = section.samples[:, column]
     return {
-        "method": solver.method,
+        "method": f"{solver.method} singular" if solver.singular else solver.method,
         "rtol": solver.rtol if solver.method == "dop853" else np.nan,
         "steps_per_period": solver.steps_per_period if solver.method == "rk4" else np.nan,
         "wall_s_section": seconds,
@@ -245,8 +257,10 @@ def convergence_figure(frame: pd.DataFrame, stem: Path, *, coordinate: str, unit
     cost, dist, lam = grid[0]
     rows = frame[frame["method"] != "reference dop853"]
     names = [_setting(r) for r in rows.to_dict("records")]
-    for method, marker in (("dop853", "o-"), ("rk4", "s-")):
+    for method, marker in (("dop853", "o-"), ("dop853 singular", "^-"), ("rk4", "s-")):
         part = rows[rows["method"] == method]
+        if part.empty:
+            continue
         cost.loglog(part["wall_s_section"], part["err_t10"].clip(lower=1e-16), marker, label=method.upper(), ms=4)
     log_ticks(cost, "x")
     cost.set_xlabel("wall time of one section run [s]")
@@ -276,7 +290,7 @@ def convergence_figure(frame: pd.DataFrame, stem: Path, *, coordinate: str, unit
 def _setting(row: Mapping[str, Any]) -> str:
     if row["method"] == "rk4":
         return f"RK4 {int(row['steps_per_period'])}/T"
-    return f"DOP853 {row['rtol']:.0e}"
+    return f"DOP853 {row['rtol']:.0e}" + (" singular" if row["method"] == "dop853 singular" else "")
 
 
 def protocol(
