@@ -288,9 +288,11 @@ def convergence_figure(frame: pd.DataFrame, stem: Path, *, coordinate: str, unit
 
 
 def _setting(row: Mapping[str, Any]) -> str:
+    """A rung's tick label: RK4 steps per period, DOP853 (S: with the singular terms) and rtol."""
     if row["method"] == "rk4":
         return f"RK4 {int(row['steps_per_period'])}/T"
-    return f"DOP853 {row['rtol']:.0e}" + (" singular" if row["method"] == "dop853 singular" else "")
+    prefix = "DOP853 S" if row["method"] == "dop853 singular" else "DOP853"
+    return f"{prefix} {row['rtol']:.0e}"
 
 
 def protocol(
