@@ -152,29 +152,33 @@ def run_bench(
     rows += bench_lyapunov(model, repeats=1 if quick else 3)
     log("(e) ensemble, the peers with JAX")
     ensemble.run_peers(jax_peers)
-    log("RHS cost against a hand-written version")
-    cost = bench_rhs_cost(model, n_calls=100_000 if quick else 2_000_000)
-    log("where the steps go (step log by switching surface)")
-    steps = attribution_table(model, p)
-    levers = None
-    if not quick:
-        log("levers")
-        levers = bench_levers(model, p, ref, repeats=3)
     table = frame(rows)
     tables = {
         "bench": table,
         "bench_ensemble": ensemble.table(),
         "bench_throughput": throughput,
-        "bench_rhs_cost": cost,
         "bench_ratios": ratios(table),
-        "bench_steps": steps,
-        **({"bench_levers": levers} if levers is not None else {}),
+        **_our_core_tables(model, p, ref, quick=quick, log=log),
     }
     protocol = _protocol(
         repeats=repeats, quick=quick, standard_map=standard_map, load_start=load_start, started=started
     )
     paths, summary = _write_outputs(out, model, p, tables, protocol)
     return {"name": "bench", "paths": [str(q) for q in paths], "seconds": protocol["seconds"], "summary": summary}
+
+
+def _our_core_tables(
+    model: Any, p: dict[str, float], ref: Any, *, quick: bool, log: Callable[[str], None]
+) -> dict[str, Any]:
+    """The integrator alone: the RHS cost, where the steps go and (unless ``quick``) the levers."""
+    log("RHS cost against a hand-written version")
+    tables = {"bench_rhs_cost": bench_rhs_cost(model, n_calls=100_000 if quick else 2_000_000)}
+    log("where the steps go (step log by switching surface)")
+    tables["bench_steps"] = attribution_table(model, p)
+    if not quick:
+        log("levers")
+        tables["bench_levers"] = bench_levers(model, p, ref, repeats=3)
+    return tables
 
 
 def _write_outputs(
