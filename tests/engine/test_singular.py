@@ -86,10 +86,28 @@ def test_singular_integration_converges_to_the_reference_with_fewer_evaluations(
         off = run_segment(model, w, 0.0, y0, 3.0, Solver(rtol=rtol, atol=rtol * 1e-2), period=period)
         errors.append(np.abs(on.y - ref).max())
         evaluations[rtol] = (on.n_rhs, off.n_rhs)
-    assert errors[0] < 1e-5 and errors[-1] < 1e-8
-    assert errors[0] > errors[1] > errors[2]  # it converges as the tolerance tightens
+    # it converges as the tolerance tightens, about as the plain integrator does (with the first
+    # order alone, 1e-9 gave errors of a few 1e-8 here)
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[0] < 1e-6 and errors[1] < 1e-8 and errors[2] < 2e-10
     on, off = evaluations[1e-7]
     assert on < 0.85 * off
+
+
+def test_singular_error_follows_the_tolerance_nearly_as_the_plain_integrator(halfcar):
+    """At rtol 1e-9 the error at 10 s stays within 4x the plain integrator's (the first order alone: 10x)."""
+    model, _, _, _ = halfcar
+    p = model.params(alpha=4.0)
+    w, period = model.work(p), model.forcing_period(p)
+    y0 = np.zeros(model.n_state)
+    ref = run_segment(model, w, 0.0, y0, 10.0, REFERENCE, period=period).y
+    plain, shifted = (
+        np.abs(
+            run_segment(model, w, 0.0, y0, 10.0, Solver(rtol=1e-9, atol=1e-11, singular=s), period=period).y - ref
+        ).max()
+        for s in (False, True)
+    )
+    assert shifted < 4 * plain
 
 
 def test_singular_samples_are_the_trajectory(halfcar):

@@ -92,11 +92,14 @@ void hc_outputs_many(long n, const double *t, const double *y, const double *w, 
  * integrates u = y - Pi with Pi(tau) = beta Phi1(tau) + J beta Phi2(tau), J the Jacobian at
  * the crossing, Phi1 = |tau|^(n+1)/(n+1) and Phi2 = sgn(tau)|tau|^(n+2) / ((n+1)(n+2)):
  * Phi1' = sgn(tau)|tau|^n and Phi2' = Phi1 on both sides of the crossing. Phi1 removes the
- * forcing from u' = f(t, u + Pi) - Pi'; what remains non-smooth is of order |tau|^(n+1)
- * (J beta Phi1, which the Phi2 term removes, saving a few steps more, and the parts this
- * expansion leaves out: the curvature of g along the flow and the change of b_i along it).
- * So u is one power of |tau| smoother than y, and the steps that approach and leave the
- * crossing can be longer at the same error. Pi is exact bookkeeping (y = u + Pi at every stage and sample); only the
+ * forcing from u' = f(t, u + Pi) - Pi'; what remains non-smooth is of order |tau|^(n+1):
+ * J beta Phi1, which the Phi2 term removes, and gamma |tau|^(n+1) from the curvature of g
+ * and the change of b_i along the flow (next_order), which gamma Psi1 + J gamma Psi2 remove
+ * (Psi1 = sgn(tau)|tau|^(n+2)/(n+2), Psi2 = |tau|^(n+3)/((n+2)(n+3))). Without that next
+ * order the error stopped following the tolerance below rtol 1e-7 (the residual misled
+ * DOP853's error estimate over the longer steps). So u is smoother than y by more than one
+ * power of |tau|, and the steps that approach and leave the crossing can be longer at the
+ * same error. Pi is exact bookkeeping (y = u + Pi at every stage and sample); only the
  * smoothness it buys is approximate.
  * A term is created when a step's landing target on spring i is known (the approach, from
  * the dense output the target was located on), kept across the landing with its crossing
@@ -104,10 +107,9 @@ void hc_outputs_many(long n, const double *t, const double *y, const double *w, 
  * have grown beyond its distance from the crossing. Changing the terms never needs a new
  * evaluation: the first stage K[0] = f - Pi' is carried across (carry_first_stage).
  *
- * Opt-in (Solver(singular=True)): the residual |tau|^(n+1) misleads DOP853's error estimate
- * over the longer steps, so the error follows the tolerance less closely than without the
- * terms (the convergence ladder and the bench's work-precision rows show both). It is not
- * applied when tangent vectors are carried (subtracting). */
+ * Opt-in (Solver(singular=True)): the error still follows the tolerance less closely than
+ * without the terms (the convergence ladder and the bench's work-precision rows show both),
+ * and it is not applied when tangent vectors are carried (subtracting). */
 #define MAXSING 4
 typedef struct {
     int n;                     /* active terms */
@@ -119,6 +121,9 @@ typedef struct {
     double rate[MAXSING];      /* v = dg_i/dt at the crossing */
     double beta[MAXSING][NS];  /* b_i sgn(v)|v|^n */
     double jbeta[MAXSING][NS]; /* J beta */
+    double gamma[MAXSING][NS]; /* the next order: sgn(v)|v|^n (b_i n a / (2 v) + db_i/dt) */
+    double jgamma[MAXSING][NS]; /* J gamma */
+    double inv3[MAXSING];      /* 1/(n+3) */
 } singular_t;
 
 /* n as a whole number of quarters from 1 to 12 (a^n then takes two square roots), else 0. */
@@ -146,11 +151,13 @@ static void singular_offset(const singular_t *S, double t, double *pi, double *d
         const double an = quarter_power(a, S->expo[j], S->quarters[j]);
         const double phi0 = copysign(an, tau), phi1 = an * a * S->inv1[j];
         const double phi2 = copysign(phi1 * a * S->inv2[j], tau);
-        const double *beta = S->beta[j], *jbeta = S->jbeta[j];
+        const double psi0 = an * a, psi1 = copysign(psi0 * a * S->inv2[j], tau);
+        const double psi2 = psi0 * a * a * S->inv2[j] * S->inv3[j];
+        const double *beta = S->beta[j], *jbeta = S->jbeta[j], *gamma = S->gamma[j], *jgamma = S->jgamma[j];
         if (pi)
-            for (int i = 0; i < NS; ++i) pi[i] += beta[i] * phi1 + jbeta[i] * phi2;
+            for (int i = 0; i < NS; ++i) pi[i] += beta[i] * phi1 + jbeta[i] * phi2 + gamma[i] * psi1 + jgamma[i] * psi2;
         if (dpi)
-            for (int i = 0; i < NS; ++i) dpi[i] += beta[i] * phi0 + jbeta[i] * phi1;
+            for (int i = 0; i < NS; ++i) dpi[i] += beta[i] * phi0 + jbeta[i] * phi1 + gamma[i] * psi0 + jgamma[i] * psi1;
     }
 }
 
@@ -690,6 +697,9 @@ static void remove_term(singular_t *S, int *approach, int j)
         approach[k] = approach[k + 1];
         memcpy(S->beta[k], S->beta[k + 1], sizeof(double) * NS);
         memcpy(S->jbeta[k], S->jbeta[k + 1], sizeof(double) * NS);
+        memcpy(S->gamma[k], S->gamma[k + 1], sizeof(double) * NS);
+        memcpy(S->jgamma[k], S->jgamma[k + 1], sizeof(double) * NS);
+        S->inv3[k] = S->inv3[k + 1];
     }
     S->n--;
 }
@@ -697,6 +707,39 @@ static void remove_term(singular_t *S, int *approach, int j)
 /* The term of spring switch i at its crossing near tc, from the state y there (replacing any
  * term of i). The crossing time is refined by one Newton step on g_i; the first stage K[0]
  * (at st->t) follows. Returns 1 if the terms changed. */
+/* Term j's next order, from the curvature a = d^2 g_i/dt^2 of the switching function and the
+ * rate db_i/dt along the flow at the crossing (central differences along f, which cancel the
+ * flow's curvature): gamma = sgn(v)|v|^n (b_i n a / (2 v) + db_i/dt), the coefficient of
+ * |tau|^(n+1) that g_i = v tau + a tau^2 / 2 and b_i + tau db_i/dt add to the forcing. */
+static void next_order(dop_state *st, hc_run *run, int j, const double *y, const double *f)
+{
+    singular_t *S = &st->sing;
+    const int i = S->sw[j];
+    const double tc = S->tc[j], v = S->rate[j], n = S->expo[j];
+    const double eps = 1e-6 * (run->period > 0.0 ? run->period : 1.0);
+    double rate[2], b[2][NSW * NS], expo[NSW], jg[NS], fdummy[NS], trace;
+    unsigned unused = 0u;
+    for (int side = 0; side < 2; ++side) {
+        const double sgn = side ? -1.0 : 1.0, ts = tc + sgn * eps;
+        double ys[NS], fs[NS], grad[NSW * NS], dgdt[NSW];
+        for (int r = 0; r < NS; ++r) ys[r] = y[r] + sgn * eps * f[r];
+        model_rhs(ts, ys, st->s.w, st->mode, &unused, fs);
+        model_switch_gradients(ts, ys, st->s.w, grad, dgdt);
+        model_singular(ts, ys, st->s.w, b[side], expo);
+        rate[side] = dgdt[i];
+        for (int r = 0; r < NS; ++r) rate[side] += grad[(size_t)i * NS + r] * fs[r];
+    }
+    run->n_rhs += 2;
+    const double curvature = (rate[0] - rate[1]) / (2.0 * eps);
+    const double amp = copysign(pow(fabs(v), n), v);
+    for (int r = 0; r < NS; ++r) {
+        const double bdot = (b[0][(size_t)i * NS + r] - b[1][(size_t)i * NS + r]) / (2.0 * eps);
+        S->gamma[j][r] = S->beta[j][r] * n * curvature / (2.0 * v) + amp * bdot;
+    }
+    model_rhs_jmul(tc, y, st->s.w, st->mode, &unused, 1, S->gamma[j], fdummy, jg, &trace);
+    for (int r = 0; r < NS; ++r) S->jgamma[j][r] = jg[r];
+}
+
 static int add_singular_term(dop_state *st, hc_run *run, int i, double tc, const double *y, int approach)
 {
     singular_t *S = &st->sing;
@@ -730,13 +773,15 @@ static int add_singular_term(dop_state *st, hc_run *run, int i, double tc, const
     S->inv1[j] = 1.0 / (expo[i] + 1.0), S->inv2[j] = 1.0 / (expo[i] + 2.0), S->rate[j] = v;
     st->approach[j] = approach;
     for (int r = 0; r < NS; ++r) S->beta[j][r] = bi[r] * amp, S->jbeta[j][r] = jb[r] * amp;
+    S->inv3[j] = 1.0 / (expo[i] + 3.0);
+    next_order(st, run, j, y, f);
     carry_first_stage(st, before);
     return 1;
 }
 
 /* Drop the terms no longer worth their cost: an approach term whose target is gone or lies
- * more than SINGULAR_AHEAD steps ahead, and a departure term whose crossing lies more than SINGULAR_REACH next steps behind (K[0]
- * follows). Returns 1 if any was dropped. On the half-car, longer reaches did not save steps,
+ * more than SINGULAR_AHEAD steps ahead, and a departure term whose crossing lies more than
+ * SINGULAR_REACH next steps behind (K[0] follows). Returns 1 if any was dropped. On the half-car, longer reaches did not save steps,
  * while every stage with a term costs two square roots more; so a departure term goes after
  * about one step. */
 #define SINGULAR_REACH 0.5
