@@ -23,7 +23,7 @@ import pandas as pd
 
 from .display import summary_html
 from .model import Model
-from .solver import METHODS, Solver
+from .solver import ADAPTIVE, METHODS, Solver
 from .tables import COMMON, INTEGRATED, STROBE_INDEX, Column, annotate
 
 #: Budget of attempted steps per forcing period before a run is declared stuck.
@@ -367,7 +367,7 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run = ffi.new("hc_run *")
     run.method = METHODS[solver.method]
     run.rtol, run.atol = solver.rtol, solver.atol
-    run.events = int(solver.events and solver.method == "dop853")
+    run.events = int(solver.events and solver.method in ADAPTIVE)
     run.h_max = solver.max_step or 0.0
     run.h = period / solver.steps_per_period if solver.method == "rk4" else h
     run.max_steps = _step_budget(solver, period, duration)

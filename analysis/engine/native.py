@@ -16,7 +16,7 @@ from pathlib import Path
 from .build import COMPILE_ARGS, BuiltModule, build, module_key
 
 CSRC = Path(__file__).resolve().parent / "csrc"
-CORE_FILES = ("integrate.h", "integrate.c", "dop853_tableau.h")
+CORE_FILES = ("integrate.h", "integrate.c", "dop853_tableau.h", "tsit5_tableau.h")
 
 
 @cache

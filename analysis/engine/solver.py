@@ -23,7 +23,9 @@ DEFAULT_RTOL = 1e-8
 DEFAULT_ATOL = 1e-10
 DEFAULT_STEPS_PER_PERIOD = 200
 #: The integration methods and their codes in the C core (``enum hc_method``).
-METHODS = {"dop853": 0, "rk4": 1}
+METHODS = {"dop853": 0, "rk4": 1, "tsit5": 2}
+#: The adaptive methods (error control, events, singular terms).
+ADAPTIVE = ("dop853", "tsit5")
 
 
 @dataclass(frozen=True)
@@ -33,19 +35,21 @@ class Solver:
     Parameters
     ----------
     method
-        ``"dop853"`` (Dormand-Prince 8(5,3), adaptive, 7th-order dense output) or ``"rk4"``
-        (classical fixed-step Runge-Kutta, the paper's method).
+        ``"dop853"`` (Dormand-Prince 8(5,3), adaptive, 7th-order dense output), ``"tsit5"``
+        (Tsitouras 5(4), adaptive, 4th-order dense output: six RHS evaluations a step against
+        DOP853's twelve, for loose tolerances) or ``"rk4"`` (classical fixed-step
+        Runge-Kutta, the paper's method).
     rtol, atol
-        DOP853's relative and absolute tolerances on the state components.
+        The adaptive methods' relative and absolute tolerances on the state components.
     steps_per_period
         RK4's steps per forcing period.
     max_steps
         Budget of attempted steps (None: 200 000 per forcing period).
     events
-        DOP853: locate the switching surfaces (damper branches, spring zero crossings) and
+        DOP853 and Tsit5: locate the switching surfaces (damper branches, spring zero crossings) and
         end steps on them.
     max_step
-        DOP853: largest step [s] (None: no limit).
+        DOP853 and Tsit5: largest step [s] (None: no limit).
     state_bound
         A state component beyond ``+- state_bound`` (in its own unit) is a divergence: the
         integration stops with an :class:`~analysis.engine.integrate.IntegrationError` at once
@@ -55,9 +59,9 @@ class Solver:
         (None: no limit). The half-car needs about 130 per period at the default tolerance and
         a few thousand at rtol = 1e-13; a run that needs 20 000 has stopped being the model.
     singular
-        DOP853 with events: near each zero crossing of a power-law spring, integrate the
-        solution less the part its ``sgn(D)|D|^n`` drives (the leading term, in closed form;
-        see the simulation page of the docs). The steps that approach and leave a crossing
+        DOP853 or Tsit5 with events: near each zero crossing of a power-law spring, integrate
+        the solution less the part its ``sgn(D)|D|^n`` drives (the leading term and the next
+        order, in closed form; see the simulation page of the docs). The steps that approach and leave a crossing
         get longer, so fewer RHS evaluations reach a tolerance. Off by default: the error
         follows the tolerance less closely (the bench and the convergence ladder measure
         both). It acts on the state only: a run that carries tangent vectors (Lyapunov
@@ -96,8 +100,10 @@ class Solver:
             raise ValueError(f"max_steps_per_period={self.max_steps_per_period!r}: must be a positive integer or None")
         if self.singular not in (True, False):
             raise ValueError(f"singular={self.singular!r}: must be True or False")
-        if self.singular and not (self.method == "dop853" and self.events):
-            raise ValueError("singular=True needs method='dop853' with events=True (it acts at located crossings)")
+        if self.singular and not (self.method in ADAPTIVE and self.events):
+            raise ValueError(
+                "singular=True needs method='dop853' or 'tsit5' with events=True (it acts at located crossings)"
+            )
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as a plain dict (for sidecars and protocols); ``Solver(**d)`` restores it.

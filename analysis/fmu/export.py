@@ -8,7 +8,7 @@ The archive::
     sources/fmu_model.h           this model's tables (start values, ranges, names, GUID),
                                   written here; includes the generated model source
     sources/<model>.c, <model>.h  the generated model (Model.sources)
-    sources/integrate.c, integrate.h, dop853_tableau.h
+    sources/integrate.c, integrate.h, dop853_tableau.h, tsit5_tableau.h
                                   the engine's simulation core (fmi2DoStep calls hc_integrate)
     binaries/<platform>/<modelIdentifier>.<so|dylib>
 

@@ -3,8 +3,8 @@
 The paper says its step size "was verified to ensure no such results were
 generated as a result of time discretization". This study shows it for ours:
 for DOP853 at a ladder of tolerances (also with the spring crossings' singular terms
-subtracted, ``Solver(singular=True)``: method ``dop853 singular``) and RK4 at a ladder of
-steps per period,
+subtracted, ``Solver(singular=True)``: method ``dop853 singular``), for Tsit5 at a ladder
+of tolerances and for RK4 at a ladder of steps per period,
 
 * ``err_t10``: the trajectory error at t = 10 s against a reference run
   (DOP853, rtol 1e-13) from the same zero initial state;
@@ -46,6 +46,8 @@ from .plotting import log_ticks, new_figure, save
 DOP853_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: the rungs of DOP853 with the singular terms subtracted (its error control weakens below 1e-7)
 SINGULAR_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9)
+#: the rungs of Tsit5 (its lower order costs most at tight tolerances)
+TSIT5_RTOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 RK4_STEPS = (100, 200, 400, 800, 1600)
 REFERENCE = Solver("dop853", 1e-13, 1e-15)
 
@@ -69,7 +71,7 @@ def convergence_columns(model: Model, coordinate: str) -> dict[str, Column]:
     mixed = "state units"  # a maximum over the state components, each in its own unit
     return {
         "method": Column(
-            "-", "the integrator (dop853, dop853 singular: with Solver(singular=True), rk4) or the reference"
+            "-", "the integrator (dop853, dop853 singular: with Solver(singular=True), tsit5, rk4) or the reference"
         ),
         "rtol": Column("1", "relative tolerance of DOP853 (atol = rtol / 100)", EXACT),
         "steps_per_period": Column("1", "RK4 steps per forcing period", COUNT, "RK4 steps per period"),
@@ -113,13 +115,14 @@ def convergence_ladder(
     rtols: Sequence[float] = DOP853_RTOLS,
     rk4_steps: Sequence[int] = RK4_STEPS,
     singular_rtols: Sequence[float] = SINGULAR_RTOLS,
+    tsit5_rtols: Sequence[float] = TSIT5_RTOLS,
     n_periods: int = 1440,
     keep: int = 250,
     periodic: Mapping[str, float] | None = None,
     lyapunov_periods: int = 1000,
     coordinate: str | None = None,
 ) -> pd.DataFrame:
-    """The ladder: one row per DOP853 tolerance and RK4 step count, and one for the reference.
+    """The ladder: one row per DOP853 and Tsit5 tolerance and RK4 step count, and one for the reference.
 
     Parameters
     ----------
@@ -130,6 +133,8 @@ def convergence_ladder(
     singular_rtols
         DOP853 tolerances with ``singular=True`` (lambda_1 carries a tangent vector, so its
         rungs integrate as without the terms).
+    tsit5_rtols
+        Tsit5 tolerances (atol = rtol / 100).
     n_periods, keep
         The section protocol: strobe states of the last ``keep`` of ``n_periods`` periods.
     periodic
@@ -150,6 +155,7 @@ def convergence_ladder(
     ref = _references(model, p, periodic_p, column, n_periods, keep)
     settings = [Solver("dop853", r, r * 1e-2) for r in rtols]
     settings += [Solver("dop853", r, r * 1e-2, singular=True) for r in singular_rtols]
+    settings += [Solver("tsit5", r, r * 1e-2) for r in tsit5_rtols]
     settings += [Solver("rk4", steps_per_period=n) for n in rk4_steps]
     rows = [_rung(model, p, periodic_p, solver, ref, column, n_periods, keep, lyapunov_periods) for solver in settings]
     lam = lyapunov_spectrum(
@@ -219,7 +225,7 @@ def _rung(
     th = section.samples[:, column]
     return {
         "method": f"{solver.method} singular" if solver.singular else solver.method,
-        "rtol": solver.rtol if solver.method == "dop853" else np.nan,
+        "rtol": solver.rtol if solver.method != "rk4" else np.nan,
         "steps_per_period": solver.steps_per_period if solver.method == "rk4" else np.nan,
         "wall_s_section": seconds,
         "rhs_evaluations_section": section.n_rhs,
@@ -257,7 +263,7 @@ def convergence_figure(frame: pd.DataFrame, stem: Path, *, coordinate: str, unit
     cost, dist, lam = grid[0]
     rows = frame[frame["method"] != "reference dop853"]
     names = [_setting(r) for r in rows.to_dict("records")]
-    for method, marker in (("dop853", "o-"), ("dop853 singular", "^-"), ("rk4", "s-")):
+    for method, marker in (("dop853", "o-"), ("dop853 singular", "^-"), ("tsit5", "d-"), ("rk4", "s-")):
         part = rows[rows["method"] == method]
         if part.empty:
             continue
@@ -288,10 +294,10 @@ def convergence_figure(frame: pd.DataFrame, stem: Path, *, coordinate: str, unit
 
 
 def _setting(row: Mapping[str, Any]) -> str:
-    """A rung's tick label: RK4 steps per period, DOP853 (S: with the singular terms) and rtol."""
+    """A rung's tick label: RK4 steps per period, or the method (DOP853 S: with the singular terms) and rtol."""
     if row["method"] == "rk4":
         return f"RK4 {int(row['steps_per_period'])}/T"
-    prefix = "DOP853 S" if row["method"] == "dop853 singular" else "DOP853"
+    prefix = {"dop853 singular": "DOP853 S", "tsit5": "TSIT5"}.get(row["method"], "DOP853")
     return f"{prefix} {row['rtol']:.0e}"
 
 

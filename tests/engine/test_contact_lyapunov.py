@@ -90,6 +90,7 @@ def test_convergence_ladder_at_the_fig7_point(contact):
         rtols=(1e-7, 1e-9, 1e-10),
         rk4_steps=(),
         singular_rtols=(),
+        tsit5_rtols=(),
         n_periods=600,
         keep=100,
         periodic={"A": 0.025, "f": 3.0},  # period 13, the front wheel off the road 2 % of the time

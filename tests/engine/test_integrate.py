@@ -52,6 +52,58 @@ def test_dop853_converges_with_order_8(smooth_duffing):
     assert 7.5 < orders[-1] < 9.5, (errors, orders)
 
 
+def test_tsit5_converges_with_order_5(smooth_duffing):
+    model, _, w, y0 = smooth_duffing
+    t_end = 2 * T_DUFFING
+    ref = run_segment(model, w, 0.0, y0, t_end, Solver("dop853", 1e-14, 1e-16), period=T_DUFFING).y
+    errors = []
+    for n in (128, 256, 512):  # fixed steps, as for DOP853 above (the order settles from n = 128 on)
+        h = T_DUFFING / n
+        seg = run_segment(model, w, 0.0, y0, t_end, Solver("tsit5", 0.5, 1.0, max_step=h), period=T_DUFFING, h=h)
+        assert seg.n_rejected == 0 and seg.n_rhs == 6 * seg.n_accepted + 1
+        errors.append(np.abs(seg.y - ref).max())
+    orders = observed_orders(errors)
+    assert 4.6 < orders[-1] < 5.6, (errors, orders)
+
+
+def test_tsit5_dense_output_converges_with_order_4(smooth_duffing):
+    """Samples between the step ends come from the 4th-order interpolant: their error falls as h^(4+1)
+    locally, so the worst sample error over a window falls by about 2^4 or more per halving."""
+    model, _, w, y0 = smooth_duffing
+    grid = Grid(0.37, 0.05, 100)
+    ref = run_segment(model, w, 0.0, y0, 5.5, Solver("dop853", 1e-14, 1e-16), period=T_DUFFING, samples=grid).samples
+    errors = []
+    for n in (16, 32, 64):
+        h = T_DUFFING / n
+        seg = run_segment(
+            model, w, 0.0, y0, 5.5, Solver("tsit5", 0.5, 1.0, max_step=h), period=T_DUFFING, h=h, samples=grid
+        )
+        errors.append(np.abs(seg.samples - ref).max())
+    orders = observed_orders(errors)
+    assert orders[-1] > 3.8, (errors, orders)
+
+
+@pytest.mark.parametrize(
+    ("name", "bound"), [("halfcar", 1e-8), ("quarter_car_contact", 1e-8), ("halfcar_contact", 1e-6)]
+)
+def test_tsit5_with_events_and_singular_terms_reaches_the_reference(name, bound):
+    """3 s from rest at rtol 1e-10: the landings, cuts and terms hold Tsit5 to the DOP853 reference
+    (the tumbling contact car amplifies local errors most)."""
+    from analysis.engine.lyapunov import lyapunov_spectrum
+    from analysis.engine.model import load_model
+
+    model = load_model(name)
+    p = model.default_params()
+    w, period, y0 = model.work(p), model.forcing_period(p), np.zeros(model.n_state)
+    ref = run_segment(model, w, 0.0, y0, 3.0, Solver(rtol=1e-13, atol=1e-15), period=period).y
+    for singular in (False, True):
+        seg = run_segment(model, w, 0.0, y0, 3.0, Solver("tsit5", 1e-10, 1e-12, singular=singular), period=period)
+        assert seg.n_events > 50
+        assert np.abs(seg.y - ref).max() < bound, singular
+    s = lyapunov_spectrum(model, p, n_transient_periods=20, n_periods=60, solver=Solver("tsit5"))
+    assert abs(s.exponents.sum() - s.mean_trace) <= 1e-6 * abs(s.mean_trace)
+
+
 def test_rk4_converges_with_order_4(smooth_duffing):
     model, _, w, y0 = smooth_duffing
     t_end = 2 * T_DUFFING
@@ -194,6 +246,60 @@ def test_dop853_tableau_matches_scipy():
     assert np.array_equal(array("DOP_E3"), ref.E3)
     assert np.array_equal(array("DOP_E5"), ref.E5)
     assert np.array_equal(array("DOP_D").reshape(4, 16), ref.D)
+
+
+def tsit5_tableau():
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "analysis" / "engine" / "csrc" / "tsit5_tableau.h").read_text()
+
+    def array(name):
+        body = re.search(rf"{name}(?:\[\d+\])+ = \{{(.*?)\}};", text, re.S).group(1)
+        return np.array([float(v) for v in re.findall(r"[-+]?\d[\d.]*(?:e[-+]?\d+)?", body)])
+
+    return array("TS_C"), array("TS_A").reshape(7, 7), array("TS_B"), array("TS_E"), array("TS_R").reshape(7, 4)
+
+
+def rk_order_conditions(a, c, w, theta=1.0):
+    """Residuals of the Runge-Kutta order conditions up to order 5 for weights w (Butcher's trees:
+    1, 1, 2, 3, 8 conditions... sum w Phi(tree) = theta^r / gamma(tree)), grouped by order."""
+    ac = a @ c
+    trees = {
+        1: [(np.ones_like(c), 1)],
+        2: [(c, 2)],
+        3: [(c**2, 3), (ac, 6)],
+        4: [(c**3, 4), (c * ac, 8), (a @ c**2, 12), (a @ ac, 24)],
+        5: [
+            (c**4, 5),
+            (c**2 * ac, 10),
+            (c * (a @ c**2), 15),
+            (c * (a @ ac), 30),
+            (ac**2, 20),
+            (a @ c**3, 20),
+            (a @ (c * ac), 40),
+            (a @ (a @ c**2), 60),
+            (a @ (a @ ac), 120),
+        ],
+    }
+    return {r: [w @ phi - theta**r / g for phi, g in group] for r, group in trees.items()}
+
+
+def test_tsit5_tableau_satisfies_the_order_conditions():
+    """The typed constants against the theory: order 5 (17 conditions), the embedded pair order 4,
+    the interpolant order 4 at every theta and equal to the step's weights at theta = 1."""
+    c, a, b, e, r = tsit5_tableau()
+    assert np.allclose(a.sum(axis=1), c, atol=1e-15, rtol=0)
+    assert np.array_equal(a[6], b)  # first same as last
+    for order, residuals in rk_order_conditions(a, c, b).items():
+        assert np.abs(residuals).max() < 5e-15, order
+    embedded = rk_order_conditions(a, c, b - e)
+    assert max(np.abs(embedded[q]).max() for q in (1, 2, 3, 4)) < 5e-15
+    assert np.abs(embedded[5]).max() > 1e-4  # a genuine 4th-order estimate
+    for theta in (0.1, 0.5, 0.9, 1.0):
+        weights = r @ theta ** np.arange(1, 5)
+        interp = rk_order_conditions(a, c, weights, theta)
+        assert max(np.abs(interp[q]).max() for q in (1, 2, 3, 4)) < 2e-14, theta
+    assert np.abs(r @ np.ones(4) - b).max() < 1e-13  # a few ulp of the coefficients (up to 88)
 
 
 def test_switching_functions_are_the_damper_velocities_and_spring_deformations(halfcar):

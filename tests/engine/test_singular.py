@@ -161,7 +161,7 @@ def test_singular_terms_do_not_stall_the_tumbling_contact_car():
 
 
 def test_singular_needs_located_crossings():
-    with pytest.raises(ValueError, match="singular=True needs method='dop853' with events=True"):
+    with pytest.raises(ValueError, match="singular=True needs method='dop853' or 'tsit5' with events=True"):
         Solver(method="rk4", singular=True)
     with pytest.raises(ValueError, match="singular=True needs"):
         Solver(events=False, singular=True)

@@ -32,6 +32,7 @@
 
 #include "integrate.h"
 #include "dop853_tableau.h"
+#include "tsit5_tableau.h"
 
 /* Fully unrolled loops over the tableau let the compiler drop its zero entries. */
 #if defined(__GNUC__) && !defined(__clang__)
@@ -230,10 +231,12 @@ static void log_step(hc_run *run, double t, double h, int kind, int sw)
 
 enum interp_kind {
     INTERP_DOP853 = 0, /* DOP853's 7th-order dense output (3 extra stages) */
-    INTERP_HERMITE = 1 /* cubic Hermite from the values and slopes at both ends (RK4) */
+    INTERP_HERMITE = 1, /* cubic Hermite from the values and slopes at both ends (RK4) */
+    INTERP_TSIT5 = 2   /* Tsit5's free 4th-order dense output (no extra stage) */
 };
 
-/* The interpolant over one step; F holds the DOP853 coefficients of the first `width` components. */
+/* The interpolant over one step; F holds the coefficients of the first `width` components
+ * (DOP853's dense-output vectors, or Tsit5's h K_j). */
 typedef struct {
     enum interp_kind kind;
     int width;
@@ -258,6 +261,16 @@ static void interp_eval(const interp_t *it, double t, double *out, int width)
             out[i] = it->y_old[i] + v;
         }
         if (it->sing != NULL && it->sing->n > 0) singular_offset(it->sing, t, out, NULL);
+    } else if (it->kind == INTERP_TSIT5) {
+        double b[7];
+        for (int j = 0; j < 7; ++j)
+            b[j] = x * (TS_R[j][0] + x * (TS_R[j][1] + x * (TS_R[j][2] + x * TS_R[j][3])));
+        for (int i = 0; i < width; ++i) {
+            double v = 0.0;
+            for (int j = 0; j < 7; ++j) v += b[j] * it->F[j][i];
+            out[i] = it->y_old[i] + v;
+        }
+        if (it->sing != NULL && it->sing->n > 0) singular_offset(it->sing, t, out, NULL);
     } else {
         const double x2 = x * x, x3 = x2 * x;
         const double h00 = 2 * x3 - 3 * x2 + 1, h10 = x3 - 2 * x2 + x;
@@ -266,6 +279,23 @@ static void interp_eval(const interp_t *it, double t, double *out, int width)
             out[i] = h00 * it->y_old[i] + h10 * it->h * it->f_old[i] + h01 * it->y_new[i]
                    + h11 * it->h * it->f_new[i];
     }
+}
+
+/* The interpolant's step and terms (shared by the dense outputs of both adaptive methods). */
+static void interp_begin(const system_t *s, interp_t *it, enum interp_kind kind, const double *z,
+                         const double *znew, double t, double h, int width)
+{
+    it->kind = kind;
+    it->sing = NULL;
+    if (s->sing != NULL && s->sing->n > 0) { /* a copy: the terms may change before it is read */
+        it->sing_step = *s->sing;
+        it->sing = &it->sing_step;
+    }
+    it->width = width;
+    it->t_old = t;
+    it->h = h;
+    it->y_old = z;
+    it->y_new = znew;
 }
 
 /* Extra stages 13..15 of DOP853 and the dense-output coefficients for the first `width`
@@ -286,17 +316,7 @@ static void dop853_dense(const system_t *s, interp_t *it, double K[16][ZMAX], co
             aug_rhs(s, t + DOP_C[st] * h, ztmp, mode, K[st]);
     }
     run->n_rhs += 3;
-    it->kind = INTERP_DOP853;
-    it->sing = NULL;
-    if (s->sing != NULL && s->sing->n > 0) { /* a copy: the terms may change before it is read */
-        it->sing_step = *s->sing;
-        it->sing = &it->sing_step;
-    }
-    it->width = width;
-    it->t_old = t;
-    it->h = h;
-    it->y_old = z;
-    it->y_new = znew;
+    interp_begin(s, it, INTERP_DOP853, z, znew, t, h, width);
     for (int i = 0; i < width; ++i) {
         const double dy = znew[i] - z[i];
         it->F[0][i] = dy;
@@ -308,6 +328,16 @@ static void dop853_dense(const system_t *s, interp_t *it, double K[16][ZMAX], co
             it->F[3 + r][i] = h * acc;
         }
     }
+}
+
+/* Tsit5's dense output needs no extra stage: F[j] = h K_j over the first `width` components
+ * (the stages already cover the whole z). */
+static void tsit5_dense(const system_t *s, interp_t *it, double K[16][ZMAX], const double *z,
+                        const double *znew, double t, double h, int width)
+{
+    interp_begin(s, it, INTERP_TSIT5, z, znew, t, h, width);
+    for (int j = 0; j < 7; ++j)
+        for (int i = 0; i < width; ++i) it->F[j][i] = h * K[j][i];
 }
 
 /* ------------------------------------------------------------- observers ------ */
@@ -452,9 +482,9 @@ static int check_input(const hc_run *run, double t0, double t_end)
     if (run->sample_n > 0 && !(run->sample_dt > 0.0)) return 0;
     if (run->max_n > 0 && !(run->max_dt > 0.0)) return 0;
     if (run->method == HC_RK4 && !(run->h > 0.0)) return 0;
-    if (run->method == HC_DOP853 && (!(run->rtol > 0.0) || !(run->atol >= 0.0))) return 0;
+    if (run->method != HC_RK4 && (!(run->rtol > 0.0) || !(run->atol >= 0.0))) return 0;
     if (run->max_steps_per_period > 0 && !(run->period > 0.0)) return 0;
-    return run->method == HC_RK4 || run->method == HC_DOP853;
+    return run->method == HC_RK4 || run->method == HC_DOP853 || run->method == HC_TSIT5;
 }
 
 /* ---------------------------------------------------- switching surfaces ------ */
@@ -536,7 +566,7 @@ static inline int expected_side(int i, unsigned mode, const int *side)
     return is_branch(i) ? (int)((mode >> i) & 1u) : side[i];
 }
 
-/* ---------------------------------------------------------------- DOP853 ------ */
+/* ------------------------------------------------- DOP853 and Tsit5 ------ */
 
 static double rms_scaled(const double *v, const double *z, double rtol, double atol)
 {
@@ -550,7 +580,7 @@ static double rms_scaled(const double *v, const double *z, double rtol, double a
 
 /* Hairer, Norsett & Wanner (1993), Sec. II.4: starting step size. */
 static double initial_step(const system_t *s, double t0, const double *z, const double *f0, double span,
-                           double rtol, double atol, unsigned mode)
+                           double rtol, double atol, unsigned mode, double expo)
 {
     const double d0 = rms_scaled(z, z, rtol, atol), d1 = rms_scaled(f0, z, rtol, atol);
     double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
@@ -560,7 +590,7 @@ static double initial_step(const system_t *s, double t0, const double *z, const 
     model_rhs(t0 + h0, y1, s->w, mode, s->mismatch, f1);
     for (int i = 0; i < NS; ++i) df[i] = f1[i] - f0[i];
     const double d2 = rms_scaled(df, z, rtol, atol) / h0;
-    const double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / 8.0);
+    const double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), expo);
     return fmin(fmin(100.0 * h0, h1), span);
 }
 
@@ -602,6 +632,56 @@ static void dop853_stages(const system_t *s, double t, double h, double t_new, c
     run->n_rhs += 12;
 }
 
+/* Tsit5: stages 1..5, the new state and stage 6 = f(t_new, z_new) (first same as last). */
+static inline void tsit5_stages_m(const system_t *s, double t, double h, double t_new, const double *z,
+                                  double K[16][ZMAX], double *znew, unsigned mode, int m)
+{
+    double ztmp[ZMAX];
+    HC_UNROLL
+    for (int st = 1; st < 6; ++st) {
+        for (int i = 0; i < m; ++i) {
+            double acc = 0.0;
+            HC_UNROLL
+            for (int j = 0; j < st; ++j) acc += TS_A[st][j] * K[j][i];
+            ztmp[i] = z[i] + h * acc;
+        }
+        aug_rhs(s, t + TS_C[st] * h, ztmp, mode, K[st]);
+    }
+    for (int i = 0; i < m; ++i) {
+        double acc = 0.0;
+        HC_UNROLL
+        for (int j = 0; j < 6; ++j) acc += TS_B[j] * K[j][i];
+        znew[i] = z[i] + h * acc;
+    }
+    aug_rhs(s, t_new, znew, mode, K[6]);
+}
+
+static void tsit5_stages(const system_t *s, double t, double h, double t_new, const double *z, double K[16][ZMAX],
+                         double *znew, unsigned mode, hc_run *run)
+{
+    if (s->m == NS)
+        tsit5_stages_m(s, t, h, t_new, z, K, znew, mode, NS);
+    else
+        tsit5_stages_m(s, t, h, t_new, z, K, znew, mode, s->m);
+    run->n_rhs += 6;
+}
+
+/* Tsit5's error measure (the embedded 4th-order solution's difference), on the state
+ * components, in the same RMS norm as DOP853's. */
+static double tsit5_error(double K[16][ZMAX], const double *z, const double *znew, double h, double rtol,
+                          double atol)
+{
+    double err = 0.0;
+    for (int i = 0; i < NS; ++i) {
+        const double sc = atol + rtol * fmax(fabs(z[i]), fabs(znew[i]));
+        double e = 0.0;
+        HC_UNROLL
+        for (int j = 0; j < 7; ++j) e += TS_E[j] * K[j][i];
+        err += (e / sc) * (e / sc);
+    }
+    return fabs(h) * sqrt(err / NS);
+}
+
 /* DOP853's error measure (5th and 3rd order estimates combined), on the state components. */
 static double dop853_error(double K[16][ZMAX], const double *z, const double *znew, double h, double rtol,
                            double atol)
@@ -624,6 +704,7 @@ static double dop853_error(double K[16][ZMAX], const double *z, const double *zn
 /* The state of one adaptive integration: everything the event handling reads and changes. */
 typedef struct {
     system_t s;
+    int method;             /* HC_DOP853 or HC_TSIT5 */
     double z[ZMAX], znew[ZMAX], K[16][ZMAX];
     double t, h;
     unsigned mode;          /* the frozen branches (or HC_PHYSICAL when events are off) */
@@ -641,6 +722,35 @@ typedef struct {
     const double *zs;       /* the step's start as the stages see it: z, or zu */
     double *znews;          /* its end as the stages produce it: znew, or znewu */
 } dop_state;
+
+/* The adaptive method behind four operations: the stages, the error, the dense output and
+ * the first-same-as-last stage (K[12] of DOP853, K[6] of Tsit5), with the exponent 1/(q+1)
+ * of the step-size rule for an error estimate of order q (7 and 4). */
+static inline int fsal_stage(const dop_state *st) { return st->method == HC_TSIT5 ? 6 : 12; }
+static inline double error_exponent(int method) { return method == HC_TSIT5 ? 1.0 / 5.0 : 1.0 / 8.0; }
+
+static void method_stages(dop_state *st, hc_run *run, double t_new)
+{
+    if (st->method == HC_TSIT5)
+        tsit5_stages(&st->s, st->t, st->h, t_new, st->zs, st->K, st->znews, st->mode, run);
+    else
+        dop853_stages(&st->s, st->t, st->h, t_new, st->zs, st->K, st->znews, st->mode, run);
+}
+
+static double method_error(dop_state *st, const hc_run *run)
+{
+    if (st->method == HC_TSIT5) return tsit5_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+    return dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+}
+
+/* The current step's interpolant over the first `width` components. */
+static void method_dense(dop_state *st, hc_run *run, int width)
+{
+    if (st->method == HC_TSIT5)
+        tsit5_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, width);
+    else
+        dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, width, run);
+}
 
 /* The step's start in the variable the stages integrate: y itself, or u = y - Pi(t). */
 static void step_variables(dop_state *st)
@@ -825,7 +935,7 @@ static int first_crossing(dop_state *st, hc_run *run, const double *g1, unsigned
         const int dip = !crossed && is_branch(i) && ((seen >> i) & 1u);
         if (!crossed && !dip) continue;
         if (!st->dense_ready) {
-            dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
+            method_dense(st, run, NS);
             model_switches(st->t, st->z, st->s.w, g0);
             st->dense_ready = 1;
         }
@@ -857,7 +967,7 @@ static int target_landing(dop_state *st, hc_run *run, const double *g1)
         const int expected = expected_side(i, st->mode, st->side);
         if (on_side(g1[i]) == expected) continue;
         if (!ready) {
-            dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
+            method_dense(st, run, NS);
             model_switches(st->t, st->z, st->s.w, g0);
             ready = 1;
         }
@@ -967,7 +1077,7 @@ static int handle_crossing(dop_state *st, hc_run *run, int first, double theta, 
         return REDO;
     }
     /* A branch: the frozen branch is exact up to the crossing; cut the step there. */
-    if (st->s.m > NS) dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, st->s.m, run);
+    if (st->s.m > NS) method_dense(st, run, st->s.m);
     interp_eval(&st->it, t_event, st->znew, st->s.m);
     if (observers_pending(run, t_event)) observe(run, &st->it, t_event, st->znew);
     log_step(run, st->t, t_event - st->t, HC_STEP_CUT, first);
@@ -987,7 +1097,8 @@ static int handle_crossing(dop_state *st, hc_run *run, int first, double theta, 
          * speed): start it with the starting-step estimate from its own vector field. */
         double f0[NS];
         state_slope(st, f0);
-        const double h_new = initial_step(&st->s, st->t, st->z, f0, st->h, run->rtol, run->atol, st->mode);
+        const double h_new = initial_step(&st->s, st->t, st->z, f0, st->h, run->rtol, run->atol, st->mode,
+                                          error_exponent(st->method));
         run->n_rhs++;
         st->h = fmin(st->h, h_new);
     }
@@ -1034,12 +1145,15 @@ static int finish_landing(dop_state *st, hc_run *run, double h_last)
     return 1; /* the branch changed: the first-same-as-last stage is stale */
 }
 
-static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, double t_end)
+/* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms. */
+static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y, double t_end)
 {
     const double safety = 0.9, min_factor = 0.2, max_factor = 10.0;
+    const double expo = error_exponent(run->method);
     unsigned mismatch = 0u;
     dop_state st_;
     dop_state *st = &st_;
+    st->method = run->method;
     st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), &mismatch, NULL};
     st->events = run->events && MODEL_NSWITCH > 0;
     st->flips_in_place = 0;
@@ -1065,7 +1179,8 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
     st->t = t0;
     restart_stage(st, run);
     st->h = run->h > 0.0 ? run->h
-                         : initial_step(&st->s, t0, st->z, st->K[0], t_end - t0, run->rtol, run->atol, st->mode);
+                         : initial_step(&st->s, t0, st->z, st->K[0], t_end - t0, run->rtol, run->atol, st->mode,
+                                        expo);
     int rejected_last = 0, status = HC_OK, nonfinite_trial = 0;
     double window_end = t0 + run->period;
     long window_steps = 0;
@@ -1116,10 +1231,10 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
         const double t_start = st->t;
         const double t_new = last ? t_end : (landing ? st->target : st->t + st->h);
         step_variables(st);
-        dop853_stages(&st->s, st->t, st->h, t_new, st->zs, st->K, st->znews, st->mode, run);
+        method_stages(st, run, t_new);
         step_end_state(st, t_new);
         const unsigned seen = mismatch;
-        const double err = dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+        const double err = method_error(st, run);
         if (!isfinite(err) || !state_finite(st->znew)) {
             /* Retry with a much smaller step; if that cannot help, report the non-finite state. */
             nonfinite_trial = 1;
@@ -1140,11 +1255,11 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
                     continue;
                 }
             }
-            st->h *= fmax(min_factor, safety * pow(err, -1.0 / 8.0));
+            st->h *= fmax(min_factor, safety * pow(err, -expo));
             continue;
         }
         nonfinite_trial = 0;
-        double factor = err == 0.0 ? max_factor : fmin(max_factor, safety * pow(err, -1.0 / 8.0));
+        double factor = err == 0.0 ? max_factor : fmin(max_factor, safety * pow(err, -expo));
         if (rejected_last) factor = fmin(1.0, factor);
         st->dense_ready = 0;
         int stale_fsal = 0;
@@ -1165,11 +1280,11 @@ static int integrate_dop853(hc_run *run, const double *w, double t0, double *y, 
         run->n_accepted++;
         log_step(run, st->t, t_new - st->t, landing ? HC_STEP_LANDED : HC_STEP_ACCEPTED, landing ? st->target_switch : -1);
         if (observers_pending(run, t_new)) {
-            if (!st->dense_ready) dop853_dense(&st->s, &st->it, st->K, st->zs, st->znews, st->t, st->h, st->mode, NS, run);
+            if (!st->dense_ready) method_dense(st, run, NS);
             observe(run, &st->it, t_new, st->znew);
         }
         memcpy(st->z, st->znew, sizeof(double) * m);
-        memcpy(st->K[0], st->K[12], sizeof(double) * m);
+        memcpy(st->K[0], st->K[fsal_stage(st)], sizeof(double) * m);
         st->t = t_new;
         if (landing) {
             const int i = st->target_switch;
@@ -1278,5 +1393,5 @@ int hc_integrate(hc_run *run, const double *w, double t0, double *y, double t_en
     if (!check_input(run, t0, t_end)) return HC_BAD_INPUT;
     if (!state_finite(y)) return HC_NONFINITE;
     if (run->method == HC_RK4) return integrate_rk4(run, w, t0, y, t_end);
-    return integrate_dop853(run, w, t0, y, t_end);
+    return integrate_adaptive(run, w, t0, y, t_end);
 }

@@ -8,7 +8,7 @@
 #ifndef HC_INTEGRATE_H
 #define HC_INTEGRATE_H
 
-enum hc_method { HC_DOP853 = 0, HC_RK4 = 1 };
+enum hc_method { HC_DOP853 = 0, HC_RK4 = 1, HC_TSIT5 = 2 };
 
 enum hc_status {
     HC_OK = 0,
@@ -33,17 +33,17 @@ enum hc_step_kind {
 typedef struct {
     /* --- method and error control --------------------------------------------- */
     int method;            /* enum hc_method */
-    double rtol, atol;     /* DOP853: mixed error test on the state components only */
-    double h;              /* in: first step (DOP853, 0 = automatic) or the step (RK4); out: last step */
-    double h_max;          /* DOP853 step limit (0 = none) */
+    double rtol, atol;     /* DOP853, Tsit5: mixed error test on the state components only */
+    double h;              /* in: first step (adaptive, 0 = automatic) or the step (RK4); out: last step */
+    double h_max;          /* adaptive step limit (0 = none) */
     long max_steps;        /* budget of attempted steps (0 = none) */
-    int events;            /* DOP853: 1 = locate the model's switching surfaces and end or cut
+    int events;            /* DOP853, Tsit5: 1 = locate the model's switching surfaces and end or cut
                               steps on them; 0 = step through them */
-    int land_on_rejection; /* DOP853 with events: a step rejected by the error test that crossed a
+    int land_on_rejection; /* adaptive with events: a step rejected by the error test that crossed a
                               landing surface is redone to end on the crossing (1) or shrunk (0) */
-    int restart_after_cut; /* DOP853 with events: after a cut at a branch surface, bound the next step
+    int restart_after_cut; /* adaptive with events: after a cut at a branch surface, bound the next step
                               by the starting-step estimate on the new branch (1) or not (0) */
-    int subtract_singular; /* DOP853 with events: near a spring's zero crossing, integrate
+    int subtract_singular; /* adaptive with events: near a spring's zero crossing, integrate
                               u = y - Pi(t), the solution less the part its sgn(D)|D|^n drives (1),
                               or y itself (0; the default) */
 
