@@ -180,7 +180,7 @@ def reference_state(model: Model, p: dict[str, float]) -> np.ndarray:
 def our_methods(
     model: Model, p: dict[str, float], *, rtols: Sequence[float], rk4_steps: Sequence[int], long_all: bool
 ) -> list[Method]:
-    """Our DOP853 (switching surfaces located; also with ``Solver(singular=True)``) over ``rtols`` and RK4.
+    """Our DOP853 (switching surfaces located; also with ``Solver(singular=True)``) and Tsit5 over ``rtols``, and RK4.
 
     ``long_all``: (b) runs every setting (so that (b) has ours at each accuracy); otherwise only
     the default tolerance and 200 RK4 steps per period.
@@ -188,35 +188,35 @@ def our_methods(
     Parameters
     ----------
     model
-        The model; both methods start from rest at t = 0.
+        The model; every method starts from rest at t = 0.
     p
         Its parameters by name (``f`` [Hz] sets the forcing period).
     rtols
-        The DOP853 ladder of (a) (``atol = rtol * ATOL_PER_RTOL``).
+        The ladder of the adaptive methods in (a) (``atol = rtol * ATOL_PER_RTOL``).
     rk4_steps
         The RK4 ladder of (a): fixed steps per forcing period.
     long_all
-        Whether (b) runs every setting of both ladders, or only the defaults
+        Whether (b) runs every setting of the ladders, or only the defaults
         (:class:`~analysis.engine.solver.Solver`'s ``rtol`` and ``steps_per_period``) among them.
 
     Returns
     -------
     list of Method
         Our DOP853 (switching surfaces located), the same with the spring crossings' singular
-        terms subtracted, and our RK4, all reporting their RHS evaluations.
+        terms subtracted, Tsit5 (switching surfaces located) and our RK4, all reporting their
+        RHS evaluations.
     """
     w = model.work(p)
     period = model.forcing_period(p)
     y0 = np.zeros(model.n_state)
 
-    def dop853(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
-        seg = run_segment(model, w, 0.0, y0, t_end, Solver("dop853", rtol, rtol * ATOL_PER_RTOL), period=period)
-        return seg.y, seg.n_rhs
+    def adaptive(method: str, singular: bool = False) -> Callable[[float, float], tuple[np.ndarray, float]]:
+        def run(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
+            solver = Solver(method, rtol, rtol * ATOL_PER_RTOL, singular=singular)
+            seg = run_segment(model, w, 0.0, y0, t_end, solver, period=period)
+            return seg.y, seg.n_rhs
 
-    def singular(rtol: float, t_end: float) -> tuple[np.ndarray, float]:
-        solver = Solver("dop853", rtol, rtol * ATOL_PER_RTOL, singular=True)
-        seg = run_segment(model, w, 0.0, y0, t_end, solver, period=period)
-        return seg.y, seg.n_rhs
+        return run
 
     def rk4(steps: int, t_end: float) -> tuple[np.ndarray, float]:
         seg = run_segment(model, w, 0.0, y0, t_end, Solver("rk4", steps_per_period=steps), period=period)
@@ -225,8 +225,9 @@ def our_methods(
     long_rtols = tuple(rtols) if long_all else tuple(r for r in rtols if r == Solver().rtol)
     long_steps = tuple(rk4_steps) if long_all else tuple(n for n in rk4_steps if n == Solver().steps_per_period)
     return [
-        Method("ours", "DOP853 (events)", dop853, tuple(rtols), long_rtols),
-        Method("ours", "DOP853 (events, singular terms)", singular, tuple(rtols), long_rtols),
+        Method("ours", "DOP853 (events)", adaptive("dop853"), tuple(rtols), long_rtols),
+        Method("ours", "DOP853 (events, singular terms)", adaptive("dop853", True), tuple(rtols), long_rtols),
+        Method("ours", "Tsit5 (events)", adaptive("tsit5"), tuple(rtols), long_rtols),
         Method("ours", "RK4", rk4, tuple(rk4_steps), long_steps, label=lambda n: f"{n} steps/period"),
     ]
 
