@@ -73,7 +73,7 @@ def convergence_columns(model: Model, coordinate: str) -> dict[str, Column]:
         "method": Column(
             "-", "the integrator (dop853, dop853 singular: with Solver(singular=True), tsit5, rk4) or the reference"
         ),
-        "rtol": Column("1", "relative tolerance of DOP853 (atol = rtol / 100)", EXACT),
+        "rtol": Column("1", "relative tolerance of DOP853 or Tsit5 (atol = rtol / 100)", EXACT),
         "steps_per_period": Column("1", "RK4 steps per forcing period", COUNT, "RK4 steps per period"),
         "wall_s_section": Column("s", "wall time of one section run", ERROR, "wall time of a section run"),
         "rhs_evaluations_section": Column("1", "right-hand-side evaluations of one section run", COUNT),

@@ -66,9 +66,10 @@ def test_tsit5_converges_with_order_5(smooth_duffing):
     assert 4.6 < orders[-1] < 5.6, (errors, orders)
 
 
-def test_tsit5_dense_output_converges_with_order_4(smooth_duffing):
-    """Samples between the step ends come from the 4th-order interpolant: their error falls as h^(4+1)
-    locally, so the worst sample error over a window falls by about 2^4 or more per halving."""
+def test_tsit5_dense_output_keeps_the_order_5(smooth_duffing):
+    """Samples between the step ends come from the 4th-order interpolant, whose local error O(h^5)
+    matches the global error of the steps: the worst sample error falls by about 2^5 per halving
+    (a cubic Hermite interpolant, local error O(h^4), gives 2^4 here)."""
     model, _, w, y0 = smooth_duffing
     grid = Grid(0.37, 0.05, 100)
     ref = run_segment(model, w, 0.0, y0, 5.5, Solver("dop853", 1e-14, 1e-16), period=T_DUFFING, samples=grid).samples
@@ -80,7 +81,7 @@ def test_tsit5_dense_output_converges_with_order_4(smooth_duffing):
         )
         errors.append(np.abs(seg.samples - ref).max())
     orders = observed_orders(errors)
-    assert orders[-1] > 3.8, (errors, orders)
+    assert orders[-1] > 4.6, (errors, orders)
 
 
 @pytest.mark.parametrize(
@@ -261,8 +262,8 @@ def tsit5_tableau():
 
 
 def rk_order_conditions(a, c, w, theta=1.0):
-    """Residuals of the Runge-Kutta order conditions up to order 5 for weights w (Butcher's trees:
-    1, 1, 2, 3, 8 conditions... sum w Phi(tree) = theta^r / gamma(tree)), grouped by order."""
+    """Residuals of the Runge-Kutta order conditions up to order 5 for weights w, grouped by order:
+    one per rooted tree (1, 1, 2, 4 and 9 of them), sum w Phi(tree) = theta^r / gamma(tree)."""
     ac = a @ c
     trees = {
         1: [(np.ones_like(c), 1)],

@@ -1,4 +1,4 @@
-/* The simulation core: DOP853 and RK4 over the generated model, with dense output,
+/* The simulation core: DOP853, Tsit5 and RK4 over the generated model, with dense output,
  * uniform sampling, running maxima, switching surfaces and the variational equations.
  *
  * Included after the generated model source (see analysis/engine/native.py), so the
@@ -9,12 +9,13 @@
  * The error test uses the state components only, so adding tangent vectors never changes
  * the step sequence or the trajectory.
  *
- * Switching surfaces (run->events = 1, DOP853 only): g_i(t, y) = 0 from model_switches.
+ * Switching surfaces (run->events = 1, DOP853 and Tsit5): g_i(t, y) = 0 from model_switches.
  *  - A branch switch (i < MODEL_NBRANCH) selects between two smooth expressions of the
  *    vector field (an asymmetric damper's rebound and compression, a tyre in or out of
  *    contact, a travel stop engaged or not). Within a step the branch is frozen (bit i of
  *    `mode`), so the step integrates a smooth extension; when g_i changes sign inside an
- *    accepted step, the crossing is located on the 7th-order dense output and the step is
+ *    accepted step, the crossing is located on the dense output (DOP853's 7th-order, Tsit5's
+ *    4th-order) and the step is
  *    CUT there, and the next step starts on the other branch.
  *  - A landing switch (bit i of MODEL_LAND_MASK) has no smooth extension across it
  *    (sgn(D)|D|^n at D = 0): a step that crosses it is redone to END on the crossing
