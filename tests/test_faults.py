@@ -12,6 +12,7 @@ processes to run for seconds are marked slow.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import ctypes
 import json
 import logging
@@ -223,6 +224,22 @@ def test_pool_workers_ignore_ctrl_c_and_die_with_the_block():
     # child at that moment, and multiprocessing then reports it alive for an instant.
     wait_for(lambda: not any(alive(p.pid) for p in workers), timeout=5.0, what="the killed workers to exit")
     assert time.monotonic() - started < 5
+
+
+@pytest.mark.parametrize("pooled", [True, False])
+def test_a_failed_job_beside_others_raises_after_they_have_written(tmp_path, pooled):
+    """The studies of one run go beside the sweeps as jobs: one that fails loses none of the others."""
+    from analysis.engine.workers import gather, run_beside
+
+    with process_pool(2) if pooled else contextlib.nullcontext() as pool:
+        jobs = [
+            run_beside(pool, sweep_tasks.fail_now, "a study failed"),
+            run_beside(pool, sweep_tasks.write_later, tmp_path / "slow.txt", 0.5),
+        ]
+        with pytest.raises(ValueError, match="a study failed"):
+            gather(jobs)
+        assert (tmp_path / "slow.txt").read_text() == "done"  # finished before the failure was raised
+        assert gather(jobs[1:]) == ["slow.txt"]
 
 
 # -- damaged parts, damaged modules, unwritable places -----------------------------------

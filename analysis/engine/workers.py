@@ -28,6 +28,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
 #: Seconds between two looks of a worker's watcher thread at the main process.
@@ -175,3 +176,50 @@ def is_broken_pool(exc: BaseException) -> bool:
         True for :class:`concurrent.futures.process.BrokenProcessPool`.
     """
     return isinstance(exc, cf.process.BrokenProcessPool)
+
+
+def run_beside(executor: cf.Executor | None, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> cf.Future:
+    """``fn(*args, **kwargs)`` as a job of ``executor``, beside whatever else it runs (None: now, here).
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor or None
+        Where the job runs: a process pool needs ``fn`` and its arguments picklable.
+    fn : callable
+        The job.
+    *args, **kwargs
+        Its arguments.
+
+    Returns
+    -------
+    concurrent.futures.Future
+        Its result (already set when ``executor`` is None).
+    """
+    if executor is not None:
+        return executor.submit(fn, *args, **kwargs)
+    done: cf.Future = cf.Future()
+    try:
+        done.set_result(fn(*args, **kwargs))
+    except Exception as exc:  # the caller's gather raises it, as a pool's future would
+        done.set_exception(exc)
+    return done
+
+
+def gather(futures: Sequence[cf.Future]) -> list[Any]:
+    """The results of ``futures`` in order, once every one has finished (a failed one raises then).
+
+    Waiting for all before raising keeps what the others write: no job is abandoned half-way
+    because an earlier one failed.
+
+    Parameters
+    ----------
+    futures : sequence of concurrent.futures.Future
+        The jobs.
+
+    Returns
+    -------
+    list
+        Their results, in the order of ``futures``.
+    """
+    cf.wait(futures)
+    return [f.result() for f in futures]

@@ -23,6 +23,7 @@ import pandas as pd
 from ..engine.integrate import simulate
 from ..engine.model import Model, load_model
 from ..engine.tables import ESTIMATE, Column, annotate
+from ..engine.workers import gather, run_beside
 from ..studies.base import StudyResult, Writer
 from ..studies.bifurcation import SWEEP_SOLVER
 from ..studies.convergence import convergence_study
@@ -247,7 +248,8 @@ def reproduce_contact(
     bilateral
         The bilateral model's results by study name (``frequency_response``, ``bifurcation_alpha``).
     executor, progress
-        Where the sweeps run; whether to show progress bars.
+        Where the sweeps run, and beside them the studies of one run (as jobs of the same
+        executor); whether to show progress bars.
 
     Returns
     -------
@@ -258,13 +260,10 @@ def reproduce_contact(
     base = model.default_params()
     where = out / "contact"
     fig3 = figure3(model, base, where, executor=executor, progress=progress, title=FIG3_TITLE)
+    single_runs = _single_run_studies(model, base, where, fig3, executor)  # beside the Fig. 5 sweep
     fig5 = figure5(model, base, where, executor=executor, progress=progress, title=FIG5_TITLE)
-    results = [fig3, fig5, *chaotic_point_studies(model, base, where, titles=CHAOTIC_POINT_TITLES)]
-    results.append(continuation_over_figure3(model, base, where, fig3, title=CONTINUATION_TITLE, **CONTINUATION_BUDGET))
-    results.append(_validity(model, base, where))
-    results.append(
-        convergence_study(model, base, where, periodic=CONTACT_PERIODIC_CASE, coordinate="x_b", rk4_steps=())
-    )
+    continuation, chaotic, validity, convergence = gather(single_runs)
+    results = [fig3, fig5, *chaotic, continuation, validity, convergence]
     writer = Writer("contact_comparison", model, base, out)
     b3, b5 = bilateral["frequency_response"], bilateral["bifurcation_alpha"]
     writer.figure(fig3_comparison(b3.data["table"], fig3.data["table"], out / "contact_fig3_comparison"))
@@ -279,6 +278,20 @@ def reproduce_contact(
     for r in results:
         r.name = f"contact_{r.name}"
     return results
+
+
+def _single_run_studies(
+    model: Model, base: Mapping[str, float], where: Path, fig3: StudyResult, executor: Any
+) -> list[Any]:
+    """The contact model's studies of one run, as jobs of ``executor`` (the continuation, the longest, first)."""
+    budget = {"title": CONTINUATION_TITLE, **CONTINUATION_BUDGET}
+    ladder = {"periodic": CONTACT_PERIODIC_CASE, "coordinate": "x_b", "rk4_steps": ()}
+    return [
+        run_beside(executor, continuation_over_figure3, model, base, where, fig3, **budget),
+        run_beside(executor, chaotic_point_studies, model, base, where, titles=CHAOTIC_POINT_TITLES),
+        run_beside(executor, _validity, model, base, where),
+        run_beside(executor, convergence_study, model, base, where, **ladder),
+    ]
 
 
 def _validity(model: Model, base: Mapping[str, float], where: Path) -> StudyResult:

@@ -419,7 +419,10 @@ def _provenance_section(model: Model, run: dict[str, Any]) -> list[Block]:
         b.append(
             Block(
                 "table",
-                caption="Run time of each study (s)",
+                caption=(
+                    "Run time of each study (s); the studies of one run ran beside the sweeps on the same "
+                    "workers, so the times overlap, and 'all' is the wall time"
+                ),
                 frame=pd.DataFrame(
                     [{"study": k, "seconds": v["seconds"]} for k, v in run["studies"].items()]
                     + [{"study": "all", "seconds": run.get("seconds", math.nan)}]

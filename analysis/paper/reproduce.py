@@ -19,7 +19,7 @@ import pandas as pd
 
 from ..engine.model import Model, load_model
 from ..engine.sweeps import linspace
-from ..engine.workers import process_pool
+from ..engine.workers import gather, process_pool, run_beside
 from ..studies.base import StudyResult, Writer
 from ..studies.bifurcation import bifurcation_study
 from ..studies.chaos_map import chaos_map_study
@@ -255,11 +255,17 @@ def section3_table(model: Model, base: Mapping[str, float], out: Path, *, execut
     return result
 
 
-def _sweep_studies(
+def _all_studies(
     model: Model, base: dict[str, float], out: Path, pool: Any, progress: bool, fig6_step_deg: float
 ) -> list[StudyResult]:
-    """The studies that sweep on the pool: Figs. 3-6, the Section 3 table, the chaos map, the contact model."""
+    """Every study: the sweeps on the pool, and beside them, as jobs of the same pool, the studies of one run.
+
+    The sweeps are Figs. 3-6, the Section 3 table, the chaos map and the contact model's; the
+    studies of one run (one core each) start as soon as what they need exists (Fig. 3 for the
+    continuation), so that both cores stay busy while they run.
+    """
     fig3 = figure3(model, base, out, executor=pool, progress=progress, title=FIG3_TITLE)
+    single_runs = _single_run_studies(model, base, out, pool, fig3=fig3)
     default_dwell = C.FIG3_DWELL.transient_periods + C.FIG3_DWELL.measure_periods
     results = [
         fig3,
@@ -270,20 +276,23 @@ def _sweep_studies(
     results.append(coarse_chaos_map(model, base, out, executor=pool, progress=progress))
     bilateral = {r.name: r for r in results}
     results += reproduce_contact(out, bilateral, executor=pool, progress=progress)
-    return results
+    continuation, chaotic, convergence = gather(single_runs)
+    return [*results, continuation, *chaotic, convergence]
 
 
-def _single_run_studies(model: Model, base: dict[str, float], out: Path, *, fig3: StudyResult) -> list[StudyResult]:
-    """The studies of one orbit or one run: continuation over Fig. 3's sweeps, Figs. 7-8, the spectrum, the ladder."""
-    continuation = continuation_over_figure3(model, base, out, fig3, title=CONTINUATION_TITLE)
+def _single_run_studies(model: Model, base: dict[str, float], out: Path, pool: Any, *, fig3: StudyResult) -> list[Any]:
+    """The studies of one orbit or one run, as jobs of ``pool``: continuation over Fig. 3's sweeps,
+    Figs. 7-8 and the spectrum, the ladder (futures of a StudyResult, a list of them, a StudyResult)."""
     titles = (
         f"Time histories after {C.DISCARD_PERIODS} cycles (Fig. 7)",
         f"Poincare maps, {C.FIG8_POINTS} points after {C.DISCARD_PERIODS} cycles (Fig. 8)",
     )
     return [
-        continuation,
-        *chaotic_point_studies(model, base, out, titles=titles),
-        convergence_study(model, base, out, periodic=C.PERIODIC_CASE, coordinate=C.SECTION_COORDINATE),
+        run_beside(pool, continuation_over_figure3, model, base, out, fig3, title=CONTINUATION_TITLE),
+        run_beside(pool, chaotic_point_studies, model, base, out, titles=titles),
+        run_beside(
+            pool, convergence_study, model, base, out, periodic=C.PERIODIC_CASE, coordinate=C.SECTION_COORDINATE
+        ),
     ]
 
 
@@ -302,7 +311,7 @@ def reproduce_paper(
     out
         Output directory.
     workers
-        Worker processes of the sweeps (default: all cores).
+        Worker processes of the sweeps and of the studies of one run beside them (default: all cores).
     progress
         Show progress bars.
     fig6_step_deg
@@ -323,8 +332,7 @@ def reproduce_paper(
     started = time.perf_counter()
     summary: dict[str, Any] = {"model": model.name, "code_sha256": model.code_hash, "studies": {}}
     with process_pool(workers) as pool:
-        results = _sweep_studies(model, base, out, pool, progress, fig6_step_deg)
-    results += _single_run_studies(model, base, out, fig3=results[0])  # Fig. 3 is the first sweep
+        results = _all_studies(model, base, out, pool, progress, fig6_step_deg)
     for r in results:
         failed, points = r.failed_points
         summary["studies"][r.name] = {

@@ -29,3 +29,15 @@ def duffing_step(model, params, protocol, carried):
     w = model.work(params)
     seg = run_segment(model, w, 0.0, y, protocol["periods"] * period, Solver(), period=period)
     return pd.DataFrame({"coordinate": ["x"], "max_abs": [abs(seg.y[0])]}), {"y": seg.y.tolist(), "h": seg.h}
+
+
+def write_later(path, seconds):
+    """A job that writes ``path`` after ``seconds`` and returns its name."""
+    time.sleep(seconds)
+    path.write_text("done")
+    return path.name
+
+
+def fail_now(message):
+    """A job that fails at once."""
+    raise ValueError(message)
