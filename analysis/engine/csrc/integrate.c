@@ -1146,16 +1146,13 @@ static int finish_landing(dop_state *st, hc_run *run, double h_last)
     return 1; /* the branch changed: the first-same-as-last stage is stale */
 }
 
-/* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms. */
-static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y, double t_end)
+/* The state at t0: z from y, each switch's side and the frozen branches, the first stage, the
+ * first step (run->h, or the starting-step estimate). */
+static void start_state(dop_state *st, hc_run *run, const double *w, unsigned *mismatch, double t0, const double *y,
+                        double t_end)
 {
-    const double safety = 0.9, min_factor = 0.2, max_factor = 10.0;
-    const double expo = error_exponent(run->method);
-    unsigned mismatch = 0u;
-    dop_state st_;
-    dop_state *st = &st_;
     st->method = run->method;
-    st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), &mismatch, NULL};
+    st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), mismatch, NULL};
     st->events = run->events && MODEL_NSWITCH > 0;
     st->flips_in_place = 0;
     st->qr_index = run->k > 0 ? (long)floor((t0 - run->qr_t0) / run->qr_dt + 1e-9) : 0;
@@ -1165,15 +1162,13 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
     st->sing.n = 0;
     st->s.sing = &st->sing;
     for (int i = 0; i < NSW; ++i) st->side[i] = 0;
-    double g1[NSW];
-    const int m = st->s.m;
-
     load_z(run, y, st->z);
     if (st->events) {
-        model_switches(t0, st->z, w, g1);
+        double g[NSW];
+        model_switches(t0, st->z, w, g);
         st->mode = 0u;
         for (int i = 0; i < MODEL_NSWITCH; ++i) {
-            st->side[i] = on_side(g1[i]);
+            st->side[i] = on_side(g[i]);
             if (is_branch(i) && st->side[i]) st->mode |= 1u << i;
         }
     }
@@ -1181,28 +1176,75 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
     restart_stage(st, run);
     st->h = run->h > 0.0 ? run->h
                          : initial_step(&st->s, t0, st->z, st->K[0], t_end - t0, run->rtol, run->atol, st->mode,
-                                        expo);
+                                        error_exponent(run->method));
+}
+
+/* The step budgets: all attempted steps (max_steps), and those within one forcing period
+ * (max_steps_per_period, counted from the first step at or after window->end). */
+typedef struct {
+    double end;
+    long steps;
+} step_window;
+
+static int within_budget(const dop_state *st, const hc_run *run, step_window *window)
+{
+    const long attempted = run->n_accepted + run->n_rejected;
+    if (run->max_steps > 0 && attempted >= run->max_steps) return HC_MAX_STEPS;
+    if (run->max_steps_per_period > 0) {
+        if (st->t >= window->end) {
+            window->end = st->t + run->period;
+            window->steps = attempted;
+        }
+        if (attempted - window->steps > run->max_steps_per_period) return HC_STEP_RATE;
+    }
+    return HC_OK;
+}
+
+/* Take the step that passed the error test and ended at t_new (no crossing inside it, or it
+ * landed on its target): count and log it, feed the observers, move z and the first stage on,
+ * finish a landing, then check the bound and re-orthonormalise the tangent vectors when due. */
+static int accept_step(dop_state *st, hc_run *run, double t_start, double t_new, int landing, int last)
+{
+    const int m = st->s.m;
+    run->n_accepted++;
+    log_step(run, st->t, t_new - st->t, landing ? HC_STEP_LANDED : HC_STEP_ACCEPTED, landing ? st->target_switch : -1);
+    if (observers_pending(run, t_new)) {
+        if (!st->dense_ready) method_dense(st, run, NS);
+        observe(run, &st->it, t_new, st->znew);
+    }
+    memcpy(st->z, st->znew, sizeof(double) * m);
+    memcpy(st->K[0], st->K[fsal_stage(st)], sizeof(double) * m);
+    st->t = t_new;
+    int stale_fsal = 0;
+    if (landing) {
+        const int i = st->target_switch;
+        stale_fsal = finish_landing(st, run, t_new - t_start);
+        depart_from(st, run, i);
+    }
+    if (!within_bound(run, st->z)) return HC_BEYOND_BOUND;
+    const int qr = maybe_orthonormalise(run, st->z, st->t, last, &st->qr_index);
+    if (qr == 0) return HC_NONFINITE;
+    if ((qr == 2 || stale_fsal) && !last) restart_stage(st, run);
+    return HC_OK;
+}
+
+/* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms. */
+static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y, double t_end)
+{
+    const double safety = 0.9, min_factor = 0.2, max_factor = 10.0;
+    const double expo = error_exponent(run->method);
+    unsigned mismatch = 0u;
+    dop_state st_;
+    dop_state *st = &st_;
+    start_state(st, run, w, &mismatch, t0, y, t_end);
+    double g1[NSW];
     int rejected_last = 0, status = HC_OK, nonfinite_trial = 0;
-    double window_end = t0 + run->period;
-    long window_steps = 0;
+    step_window window = {t0 + run->period, 0};
     observe(run, NULL, t0, st->z);
 
     while (st->t < t_end) {
-        const long attempted = run->n_accepted + run->n_rejected;
-        if (run->max_steps > 0 && attempted >= run->max_steps) {
-            status = HC_MAX_STEPS;
-            break;
-        }
-        if (run->max_steps_per_period > 0) {
-            if (st->t >= window_end) {
-                window_end = st->t + run->period;
-                window_steps = attempted;
-            }
-            if (attempted - window_steps > run->max_steps_per_period) {
-                status = HC_STEP_RATE;
-                break;
-            }
-        }
+        status = within_budget(st, run, &window);
+        if (status != HC_OK) break;
         const double h_min = 10.0 * (nextafter(st->t, INFINITY) - st->t);
         if (st->target < INFINITY && st->target - st->t <= h_min) {
             /* A cut at another surface (e.g. an undamped tyre's clamp, which coincides with its
@@ -1263,8 +1305,6 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
         double factor = err == 0.0 ? max_factor : fmin(max_factor, safety * pow(err, -expo));
         if (rejected_last) factor = fmin(1.0, factor);
         st->dense_ready = 0;
-        int stale_fsal = 0;
-
         if (st->events) {
             model_switches(t_new, st->znew, w, g1);
             double theta;
@@ -1277,31 +1317,8 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
             }
         }
         st->flips_in_place = 0;
-
-        run->n_accepted++;
-        log_step(run, st->t, t_new - st->t, landing ? HC_STEP_LANDED : HC_STEP_ACCEPTED, landing ? st->target_switch : -1);
-        if (observers_pending(run, t_new)) {
-            if (!st->dense_ready) method_dense(st, run, NS);
-            observe(run, &st->it, t_new, st->znew);
-        }
-        memcpy(st->z, st->znew, sizeof(double) * m);
-        memcpy(st->K[0], st->K[fsal_stage(st)], sizeof(double) * m);
-        st->t = t_new;
-        if (landing) {
-            const int i = st->target_switch;
-            stale_fsal = finish_landing(st, run, t_new - t_start);
-            depart_from(st, run, i);
-        }
-        if (!within_bound(run, st->z)) {
-            status = HC_BEYOND_BOUND;
-            break;
-        }
-        const int qr = maybe_orthonormalise(run, st->z, st->t, last, &st->qr_index);
-        if (qr == 0) {
-            status = HC_NONFINITE;
-            break;
-        }
-        if ((qr == 2 || stale_fsal) && !last) restart_stage(st, run);
+        status = accept_step(st, run, t_start, t_new, landing, last);
+        if (status != HC_OK) break;
         rejected_last = 0;
         st->h *= factor;
     }
