@@ -1008,8 +1008,13 @@ static void restart_stage(dop_state *st, hc_run *run)
 
 /* The terms act on the state only: the tangent vectors' own non-smooth part at a crossing
  * (|D|^(n-1) in the Jacobian) is not subtracted, and the longer steps would integrate it
- * less accurately; so runs that carry tangent vectors keep the plain steps. */
-static inline int subtracting(const hc_run *run) { return run->subtract_singular && run->k == 0; }
+ * less accurately; so runs that carry tangent vectors keep the plain steps. (Measured with the
+ * state's terms alone: on a period-1 orbit with spring crossings lambda_1 moved by 3e-4 1/s
+ * and other exponents by up to 5e-3 1/s, alike at rtol 1e-7 and 1e-8.) */
+static inline int subtracting(const hc_run *run)
+{
+    return MODEL_NSWITCH > 0 && run->subtract_singular && run->k == 0; /* no switch: no crossing to act at */
+}
 
 /* A landing target on switch i at t_target is set from the current step's interpolant: with
  * subtract_singular, the approach term of its spring. */
