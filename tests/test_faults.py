@@ -242,6 +242,33 @@ def test_a_failed_job_beside_others_raises_after_they_have_written(tmp_path, poo
         assert gather(jobs[1:]) == ["slow.txt"]
 
 
+def test_a_job_that_fails_integrating_or_unpicklably_leaves_the_others_running(tmp_path):
+    """IntegrationError comes back with its time and state; an exception pickle cannot rebuild comes back
+    as a RuntimeError naming it (unpickling it would have broken the pool and every job in it)."""
+    from analysis.engine.workers import gather, run_beside
+
+    with process_pool(2) as pool:
+        jobs = [
+            run_beside(pool, sweep_tasks.fail_integration, 1.5),
+            run_beside(pool, sweep_tasks.fail_unpicklable),
+            run_beside(pool, sweep_tasks.write_later, tmp_path / "slow.txt", 0.5),
+        ]
+        with pytest.raises(IntegrationError, match=r"failed at t = 1\.5") as caught:
+            gather(jobs)
+        assert caught.value.t == 1.5 and caught.value.state == {"x": 1.0}
+        with pytest.raises(RuntimeError, match="Unpicklable: no way back"):
+            gather(jobs[1:2])
+        assert gather(jobs[2:]) == ["slow.txt"]
+
+
+def test_a_job_whose_worker_dies_is_worker_lost():
+    from analysis.engine.workers import WorkerLost, gather, run_beside
+
+    with process_pool(1) as pool:
+        with pytest.raises(WorkerLost, match="a worker process died while running a study"):
+            gather([run_beside(pool, sweep_tasks.die)])
+
+
 # -- damaged parts, damaged modules, unwritable places -----------------------------------
 
 

@@ -12,6 +12,7 @@ the failure travels with the exception.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 from collections.abc import Iterator, Mapping
@@ -168,6 +169,13 @@ class IntegrationError(RuntimeError):
         self.state = state
         self.status = status
         self.partial = partial
+
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        """Pickle with the keyword arguments (a worker process raises it into the main one)."""
+        rebuild = functools.partial(
+            IntegrationError, t=self.t, state=self.state, status=self.status, partial=self.partial
+        )
+        return rebuild, (str(self),)
 
 
 @dataclass

@@ -23,7 +23,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import ctypes
 import ctypes.util
+import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -86,6 +88,14 @@ def worker_init(main_pid: int) -> None:
     threading.Thread(target=_watch, args=(main_pid, parent), name="halfcar-parent-watch", daemon=True).start()
 
 
+def _start_method() -> Any:
+    """Fork on Linux (the default there up to Python 3.13; from 3.14 it is forkserver): the workers
+    start from the main process's state, the models it loaded and the settings it was given, as
+    the jobs beside the sweeps and the tests that shrink the paper's protocols expect. Elsewhere
+    the platform's default (spawn on macOS, where fork is unsafe)."""
+    return multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
+
+
 class WorkerPool(cf.ProcessPoolExecutor):
     """A process pool whose workers die with the main process and end when its block fails.
 
@@ -96,7 +106,9 @@ class WorkerPool(cf.ProcessPoolExecutor):
     """
 
     def __init__(self, max_workers: int):
-        super().__init__(max_workers=max_workers, initializer=worker_init, initargs=(os.getpid(),))
+        super().__init__(
+            max_workers=max_workers, mp_context=_start_method(), initializer=worker_init, initargs=(os.getpid(),)
+        )
         self.workers = max_workers
 
     def terminate(self) -> None:
@@ -196,7 +208,7 @@ def run_beside(executor: cf.Executor | None, fn: Callable[..., Any], *args: Any,
         Its result (already set when ``executor`` is None).
     """
     if executor is not None:
-        return executor.submit(fn, *args, **kwargs)
+        return executor.submit(_job, fn, args, kwargs)
     done: cf.Future = cf.Future()
     try:
         done.set_result(fn(*args, **kwargs))
@@ -205,11 +217,26 @@ def run_beside(executor: cf.Executor | None, fn: Callable[..., Any], *args: Any,
     return done
 
 
+def _job(fn: Callable[..., Any], args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+    """Run a job in a worker; an exception that cannot be pickled back comes back as a RuntimeError
+    with its type and message (else unpickling it would break the pool and every other job)."""
+    try:
+        return fn(*args, **kwargs)
+    except Exception as exc:
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            raise RuntimeError(f"{type(exc).__name__}: {exc}") from None
+        raise
+
+
 def gather(futures: Sequence[cf.Future]) -> list[Any]:
     """The results of ``futures`` in order, once every one has finished (a failed one raises then).
 
     Waiting for all before raising keeps what the others write: no job is abandoned half-way
-    because an earlier one failed.
+    because an earlier one failed (within these futures: when the caller's pool is shut down
+    on an error elsewhere, its unfinished jobs end with it). A worker that died is a
+    :class:`WorkerLost`.
 
     Parameters
     ----------
@@ -222,4 +249,10 @@ def gather(futures: Sequence[cf.Future]) -> list[Any]:
         Their results, in the order of ``futures``.
     """
     cf.wait(futures)
-    return [f.result() for f in futures]
+    try:
+        return [f.result() for f in futures]
+    except cf.process.BrokenProcessPool as exc:
+        raise WorkerLost(
+            "a worker process died while running a study (killed by a signal, or by the out-of-memory killer); "
+            "the studies that finished have written their files, and the same command runs the others again"
+        ) from exc

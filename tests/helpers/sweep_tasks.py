@@ -41,3 +41,31 @@ def write_later(path, seconds):
 def fail_now(message):
     """A job that fails at once."""
     raise ValueError(message)
+
+
+def fail_integration(t):
+    """A job whose integration failed at ``t`` (IntegrationError has keyword-only arguments)."""
+    from analysis.engine.integrate import IntegrationError
+
+    raise IntegrationError(f"failed at t = {t}", t=t, state={"x": 1.0}, status=1)
+
+
+class Unpicklable(Exception):
+    """An exception that pickle cannot rebuild (a required argument besides the message)."""
+
+    def __init__(self, message, *, code):
+        super().__init__(message)
+        self.code = code
+
+
+def fail_unpicklable():
+    """A job that fails with an exception pickle cannot carry back."""
+    raise Unpicklable("no way back", code=3)
+
+
+def die():
+    """A job whose worker is killed (as by the out-of-memory killer)."""
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
