@@ -254,5 +254,6 @@ def gather(futures: Sequence[cf.Future]) -> list[Any]:
     except cf.process.BrokenProcessPool as exc:
         raise WorkerLost(
             "a worker process died while running a study (killed by a signal, or by the out-of-memory killer); "
-            "the studies that finished have written their files, and the same command runs the others again"
+            "the studies that finished have written their files; the same command runs it again, its sweeps resuming "
+            "from their stored points"
         ) from exc
