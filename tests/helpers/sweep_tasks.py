@@ -51,16 +51,19 @@ def fail_integration(t):
 
 
 class Unpicklable(Exception):
-    """An exception that pickle cannot rebuild (a required argument besides the message)."""
+    """An exception pickle cannot carry: it holds a lock (whatever reducer is installed for exceptions,
+    as tblib's, which Dask installs, rebuilds those with keyword-only arguments)."""
 
-    def __init__(self, message, *, code):
+    def __init__(self, message):
+        import threading
+
         super().__init__(message)
-        self.code = code
+        self.lock = threading.Lock()
 
 
 def fail_unpicklable():
     """A job that fails with an exception pickle cannot carry back."""
-    raise Unpicklable("no way back", code=3)
+    raise Unpicklable("no way back")
 
 
 def die():
