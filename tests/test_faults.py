@@ -261,6 +261,33 @@ def test_a_job_that_fails_integrating_or_unpicklably_leaves_the_others_running(t
         assert gather(jobs[2:]) == ["slow.txt"]
 
 
+def test_failed_jobs_come_back_whole_with_dasks_exception_reducer(tmp_path):
+    """Importing ``distributed`` installs tblib's reducer for every exception (traceback and context
+    included): the same three jobs, in a fresh process where it is installed before the pool forks."""
+    pytest.importorskip("distributed")
+    script = textwrap.dedent(f"""
+        import pathlib
+        import distributed  # noqa: F401
+        import sweep_tasks
+        from analysis.engine.workers import gather, process_pool, run_beside
+        with process_pool(2) as pool:
+            jobs = [run_beside(pool, sweep_tasks.fail_integration, 1.5), run_beside(pool, sweep_tasks.fail_unpicklable),
+                    run_beside(pool, sweep_tasks.write_later, pathlib.Path({str(tmp_path / "slow.txt")!r}), 0.5)]
+            for job in jobs:
+                try:
+                    print(gather([job]))
+                except Exception as exc:
+                    print(type(exc).__name__, exc)
+        """)
+    done = subprocess.run([sys.executable, "-c", script], env=ENV, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [
+        "IntegrationError failed at t = 1.5",
+        "RuntimeError Unpicklable: no way back",
+        "['slow.txt']",
+    ]
+
+
 def test_a_job_whose_worker_dies_is_worker_lost():
     from analysis.engine.workers import WorkerLost, gather, run_beside
 

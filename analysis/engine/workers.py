@@ -223,11 +223,18 @@ def _job(fn: Callable[..., Any], args: tuple[Any, ...], kwargs: dict[str, Any]) 
     try:
         return fn(*args, **kwargs)
     except Exception as exc:
-        try:
-            pickle.loads(pickle.dumps(exc))
-        except Exception:
-            raise RuntimeError(f"{type(exc).__name__}: {exc}") from None
-        raise
+        if _picklable(exc):
+            raise
+        message = f"{type(exc).__name__}: {exc}"
+    raise RuntimeError(message)  # outside the handler: no context to pickle (tblib, with Dask, would)
+
+
+def _picklable(exc: BaseException) -> bool:
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:
+        return False
+    return True
 
 
 def gather(futures: Sequence[cf.Future]) -> list[Any]:
