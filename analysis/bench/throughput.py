@@ -28,7 +28,7 @@ from ..engine.integrate import poincare, run_segment
 from ..engine.model import Model, load_model
 from ..engine.sweeps import Sweep, linspace, run
 from ..engine.workers import process_pool
-from ..studies.bifurcation import SWEEP_SOLVER, bifurcation
+from ..studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from ..studies.chaos_map import chaos_map
 
 #: The standard chaos map: 161 frequencies (2 ... 6 Hz) x 144 phases (0 ... 357.5 degrees).
@@ -104,7 +104,7 @@ def bench_overhead(n_points: int = 4000) -> list[dict[str, Any]]:
     ]
 
 
-def _map_sweep(model: Model, n_f: int, n_alpha: int) -> Sweep:
+def _map_sweep(model: Model, n_f: int, n_alpha: int, settle: float | None = SETTLE) -> Sweep:
     return chaos_map(
         model,
         None,
@@ -113,6 +113,7 @@ def _map_sweep(model: Model, n_f: int, n_alpha: int) -> Sweep:
         "alpha",
         linspace(0.0, math.radians(357.5), n_alpha),
         solver=SWEEP_SOLVER,
+        settle=settle,
     )
 
 
@@ -122,9 +123,10 @@ def bench_chaos_map(
     """(g) Chaos-map points per second on 1 and 2 workers (and a Dask LocalCluster of 2).
 
     The half-car's chaos map (:func:`analysis.studies.chaos_map.chaos_map`, 1190 + 250
-    periods with lambda_1, at :data:`~analysis.studies.bifurcation.SWEEP_SOLVER`) over
-    ``n_f`` frequencies in 2 ... 6 Hz times ``n_alpha`` phases in 0 ... 357.5 degrees; each
-    executor measured once.
+    periods with lambda_1, at :data:`~analysis.studies.bifurcation.SWEEP_SOLVER`, settled
+    orbits taken at :data:`~analysis.studies.bifurcation.SETTLE`) over ``n_f`` frequencies in
+    2 ... 6 Hz times ``n_alpha`` phases in 0 ... 357.5 degrees; each executor measured once,
+    and two workers once more with every period integrated (``settle=None``).
 
     Parameters
     ----------
@@ -153,6 +155,8 @@ def bench_chaos_map(
     for workers in (1, 2):
         seconds = _sweep_seconds(sweep, workers)
         rows.append(_map_row(f"{workers} worker{'s' if workers > 1 else ''} (process pool)", n, seconds))
+    seconds = _sweep_seconds(_map_sweep(model, n_f, n_alpha, settle=None), 2)
+    rows.append(_map_row("2 workers, every period integrated (settle=None)", n, seconds))
     if standard is not None:
         full = _map_sweep(model, *standard)
         seconds = _sweep_seconds(full, 2)
@@ -224,12 +228,14 @@ def bench_contact(*, fig5: bool = True) -> list[dict[str, Any]]:
     for name in ("halfcar", "halfcar_contact"):
         model = load_model(name)
         rows.append({"work": "h: 400 s run, rtol 1e-7", "setting": name, "points": 1, "wall_s": _long_run(model)})
-        if fig5:
-            sweep = bifurcation(model, None, "alpha", linspace(0.0, 2 * math.pi, 361), solver=SWEEP_SOLVER)
+        for settle in (SETTLE, None) if fig5 else ():
+            sweep = bifurcation(
+                model, None, "alpha", linspace(0.0, 2 * math.pi, 361), solver=SWEEP_SOLVER, settle=settle
+            )
             rows.append(
                 {
                     "work": "h: Fig. 5 sweep (361 x 1440 periods, lambda_1), 2 workers",
-                    "setting": name,
+                    "setting": name if settle else f"{name}, every period integrated (settle=None)",
                     "points": 361,
                     "wall_s": _sweep_seconds(sweep, 2),
                 }

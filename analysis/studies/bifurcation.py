@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, Tangent, initial_state, run_segment
 from ..engine.lyapunov import batch_stderr
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
+from ..engine.settle import check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
@@ -31,6 +31,10 @@ from .plotting import label, marker_size, new_figure, robust_limits, save
 #: Tolerances of the sweep studies: ten times tighter than the paper's 1e-6; the convergence
 #: ladder puts their statistics at the noise floor and periodic points within 1e-7.
 SWEEP_SOLVER = Solver("dop853", 1e-7, 1e-9)
+#: The sweeps take a stable periodic orbit the transient has settled on to this distance, relative
+#: to each state's amplitude, instead of integrating the rest (:mod:`analysis.engine.settle`):
+#: below the spread between rtol 1e-7 and 1e-8 in ``max |y_i|``, and 1e-5 1/s or less in lambda_1.
+SETTLE = 1e-6
 
 
 def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
@@ -84,7 +88,7 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
     params : dict of str to float
         The point's full parameters.
     protocol : mapping
-        ``periods``, ``keep``, ``lyapunov`` and the solver settings.
+        ``periods``, ``keep``, ``lyapunov``, ``settle`` and the solver settings.
 
     Returns
     -------
@@ -92,28 +96,22 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
         One row per kept strobe point, with the point's lambda_1.
     """
     n, keep = int(protocol["periods"]), int(protocol["keep"])
-    solver = Solver(**protocol["solver"])
-    w = model.work(params)
-    period = model.forcing_period(params)
-    first = n - keep
-    y = initial_state(model, protocol.get("y0"))
-    t, h = 0.0, 0.0
-    if first > 0:
-        seg = run_segment(model, w, 0.0, y, first * period, solver, period=period)
-        y, t, h = seg.y, seg.t, seg.h
-    tangent = None
-    if protocol.get("lyapunov", True):
-        phi = np.zeros((model.n_state, 1))
-        phi[0, 0] = 1.0
-        tangent = Tangent(phi=phi, qr_t0=t, qr_dt=period, history=np.zeros((keep + 16, 2)))
-    grid = Grid((first + 1) * period, period, keep)
-    seg = run_segment(model, w, t, y, n * period, solver, period=period, samples=grid, tangent=tangent, h=h)
-    frame = pd.DataFrame(seg.samples, columns=list(model.state_names))
-    frame.insert(0, STROBE_INDEX, np.arange(first + 1, n + 1))
-    if tangent is not None:
-        rows = tangent.history[: tangent.n_history]
-        frame["lambda1"] = tangent.log_r[0] / (keep * period)
-        frame["lambda1_stderr"] = batch_stderr(rows[:, 0], rows[:, 1:], 10)[0]
+    lyapunov = bool(protocol.get("lyapunov", True))
+    window = measure_window(
+        model,
+        params,
+        Solver(**protocol["solver"]),
+        periods=n,
+        keep=keep,
+        y0=protocol.get("y0"),
+        lyapunov=lyapunov,
+        settle=protocol.get("settle"),
+    )
+    frame = pd.DataFrame(window.samples, columns=list(model.state_names))
+    frame.insert(0, STROBE_INDEX, np.arange(n - keep + 1, n + 1))
+    if lyapunov:
+        frame["lambda1"] = window.log_r / (keep * model.forcing_period(params))
+        frame["lambda1_stderr"] = batch_stderr(window.history[:, 0], window.history[:, 1:], 10)[0]
     return frame
 
 
@@ -127,6 +125,7 @@ def bifurcation(
     keep: int = 250,
     lyapunov: bool = True,
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     name: str | None = None,
 ) -> Sweep:
     """A bifurcation diagram over ``param`` as a sweep (data; :func:`analysis.engine.sweeps.run` runs it).
@@ -145,6 +144,9 @@ def bifurcation(
         Also compute lambda_1 over the kept window.
     solver
         How to integrate.
+    settle
+        Take a stable periodic orbit the transient settles on to this relative distance instead
+        of integrating the rest (None: integrate every period; see :mod:`analysis.engine.settle`).
     name
         The sweep's name (default ``bifurcation_<param>``).
 
@@ -162,6 +164,7 @@ def bifurcation(
         "lyapunov": bool(lyapunov),
         "solver": solver.as_dict(),
         "y0": None,
+        "settle": check_settle(settle),
     }
     return Sweep(
         name or f"bifurcation_{param}",
@@ -426,6 +429,7 @@ def bifurcation_study(
     coordinates: Sequence[str] | None = None,
     degrees: bool = False,
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     executor: Any = None,
     progress: bool = True,
     name: str | None = None,
@@ -444,7 +448,7 @@ def bifurcation_study(
         Output directory.
     param, values
         The parameter varied and its values (in its own unit).
-    periods, keep, lyapunov, solver
+    periods, keep, lyapunov, solver, settle
         The protocol (see :func:`bifurcation`).
     coordinates
         The coordinates drawn at the section (default: the model's section coordinate).
@@ -463,7 +467,16 @@ def bifurcation_study(
         Tables ``section`` and ``per_value`` (by their file stems).
     """
     sweep = bifurcation(
-        model, params, param, values, periods=periods, keep=keep, lyapunov=lyapunov, solver=solver, name=name
+        model,
+        params,
+        param,
+        values,
+        periods=periods,
+        keep=keep,
+        lyapunov=lyapunov,
+        solver=solver,
+        settle=settle,
+        name=name,
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     frame = writer.run(sweep, executor=executor, progress=progress)
@@ -523,6 +536,20 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the largest Lyapunov exponent (default: computed over the kept periods)",
     )
+    settle_argument(p)
+
+
+def settle_argument(p: argparse.ArgumentParser) -> None:
+    """``--settle``: the sweeps' distance for taking a settled periodic orbit (0: integrate every period)."""
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=SETTLE,
+        help=(
+            "take a stable periodic orbit the transient settles on to this distance, relative to each state's "
+            f"amplitude, instead of integrating the rest; 0 integrates every period (default {SETTLE:g})"
+        ),
+    )
 
 
 def sweep_values(
@@ -572,6 +599,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         periods=args.periods,
         keep=args.keep,
         lyapunov=not args.no_lyapunov,
+        settle=args.settle or None,
         coordinates=ctx.coordinates,
         degrees=args.degrees,
         executor=ctx.executor,

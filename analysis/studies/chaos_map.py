@@ -23,15 +23,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, Tangent, initial_state, run_segment
 from ..engine.lyapunov import batch_stderr
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of
+from ..engine.settle import check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .bifurcation import SWEEP_SOLVER, bifurcation_columns, sweep_values
+from .bifurcation import SETTLE, SWEEP_SOLVER, bifurcation_columns, settle_argument, sweep_values
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
@@ -56,26 +56,19 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>.
     """
     n, keep = int(protocol["periods"]), int(protocol["keep"])
-    solver = Solver(**protocol["solver"])
-    w = model.work(params)
-    period = model.forcing_period(params)
-    first = n - keep
-    y, t, h = initial_state(model, None), 0.0, 0.0
-    if first > 0:
-        seg = run_segment(model, w, 0.0, y, first * period, solver, period=period)
-        y, t, h = seg.y, seg.t, seg.h
-    phi = np.zeros((model.n_state, 1))
-    phi[0, 0] = 1.0
-    tangent = Tangent(phi=phi, qr_t0=t, qr_dt=period, history=np.zeros((keep + 16, 2)))
-    strobe = Grid(t + period, period, keep)
-    maxgrid = Grid(t, period / 16, 16 * keep + 1)
-    seg = run_segment(
-        model, w, t, y, n * period, solver, period=period, samples=strobe, maxgrid=maxgrid, tangent=tangent, h=h
+    window = measure_window(
+        model,
+        params,
+        Solver(**protocol["solver"]),
+        periods=n,
+        keep=keep,
+        max_per_period=16,
+        settle=protocol.get("settle"),
+        max_period=MAX_PERIOD,
     )
-    rows = tangent.history[: tangent.n_history]
-    lam = float(tangent.log_r[0] / (keep * period))
-    stderr = float(batch_stderr(rows[:, 0], rows[:, 1:], 10)[0])
-    orbit = period_of(seg.samples, max_period=min(MAX_PERIOD, keep // 2))
+    lam = window.log_r / (keep * model.forcing_period(params))
+    stderr = float(batch_stderr(window.history[:, 0], window.history[:, 1:], 10)[0])
+    orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2))
     result: dict[str, Any] = {
         "lambda1": [lam],
         "lambda1_stderr": [stderr],
@@ -83,7 +76,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         "motion": [classify_motion(orbit, lam, stderr)],
     }
     for i, name in enumerate(model.coordinates):
-        result[f"max_abs_{name}"] = [float(seg.maxabs[i])]
+        result[f"max_abs_{name}"] = [float(window.maxabs[i])]
     return result
 
 
@@ -122,6 +115,7 @@ def chaos_map(
     periods: int = 1440,
     keep: int = 250,
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     name: str | None = None,
 ) -> Sweep:
     """The grid ``x_values x y_values`` as a sweep (data; :func:`analysis.engine.sweeps.run` runs it).
@@ -136,6 +130,9 @@ def chaos_map(
         Forcing periods per point, and how many of the last are measured (lambda_1, period, max ``|x|``).
     solver
         How to integrate.
+    settle
+        Take a stable periodic orbit the transient settles on to this relative distance instead
+        of integrating the rest (None: integrate every period; see :mod:`analysis.engine.settle`).
     name
         The sweep's name (default ``chaos_map_<x>_<y>``).
 
@@ -150,7 +147,13 @@ def chaos_map(
         raise ValueError(f"the two parameters of a chaos map must differ, got {x!r} twice")
     if not 2 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 2..periods ({periods})")
-    protocol = {"periods": int(periods), "keep": int(keep), "solver": solver.as_dict(), "max_period": MAX_PERIOD}
+    protocol = {
+        "periods": int(periods),
+        "keep": int(keep),
+        "solver": solver.as_dict(),
+        "max_period": MAX_PERIOD,
+        "settle": check_settle(settle),
+    }
     axes = {x: tuple(map(float, x_values)), y: tuple(map(float, y_values))}
     return Sweep(name or f"chaos_map_{x}_{y}", model, model.params(base), axes, chaos_map_point, protocol)
 
@@ -288,6 +291,7 @@ def chaos_map_study(
     periods: int = 1440,
     keep: int = 250,
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     x_degrees: bool = False,
     y_degrees: bool = False,
     marks: Sequence[Mapping[str, Any]] = (),
@@ -308,7 +312,7 @@ def chaos_map_study(
         Output directory.
     x, x_values, y, y_values
         The two parameters and their values (in their own units).
-    periods, keep, solver
+    periods, keep, solver, settle
         The protocol (see :func:`chaos_map`).
     x_degrees, y_degrees
         Draw that axis in degrees (for an angle).
@@ -327,7 +331,9 @@ def chaos_map_study(
         Table ``chaos_map_<x>_<y>``: ``x``, ``y``, lambda1, lambda1_stderr, orbit_period (0:
         none), motion, max_abs_<coordinate> for every coordinate, status, message.
     """
-    sweep = chaos_map(model, params, x, x_values, y, y_values, periods=periods, keep=keep, solver=solver, name=name)
+    sweep = chaos_map(
+        model, params, x, x_values, y, y_values, periods=periods, keep=keep, solver=solver, settle=settle, name=name
+    )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     table = writer.run(sweep, executor=executor, progress=progress)
     measured = ["lambda1", "lambda1_stderr", "orbit_period", "motion", *(f"max_abs_{c}" for c in model.coordinates)]
@@ -359,6 +365,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(f"--{axis}-degrees", action="store_true", help="its start/stop are in degrees (an angle in rad)")
     p.add_argument("--periods", type=int, default=1440, help="forcing periods per point (default 1440)")
     p.add_argument("--keep", type=int, default=250, help="of which the last are measured (default 250)")
+    settle_argument(p)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -374,6 +381,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         y_values=ys,
         periods=args.periods,
         keep=args.keep,
+        settle=args.settle or None,
         x_degrees=args.x_degrees,
         y_degrees=args.y_degrees,
         executor=ctx.executor,

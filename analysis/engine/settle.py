@@ -1,0 +1,312 @@
+"""A run from rest measured over its last periods, cut short once it has settled on a periodic orbit.
+
+The sweeps' protocol (the paper's) integrates ``periods`` forcing periods from rest and measures
+the last ``keep`` of them: their strobe states, ``max |y_i|``, and the largest Lyapunov exponent
+of one tangent vector re-normalised every period. :func:`measure_window` runs it.
+
+With ``settle`` set, the transient is integrated in chunks, and once the strobe states repeat
+with some period ``m`` (at most ``max_period``) the state is tested for lying on a stable
+periodic orbit: over ``m`` periods the one-period Jacobians ``Phi_j`` are integrated with the
+state, one Newton step of ``y(m T) = y(0)`` gives the distance to the orbit, and the orbit is
+taken when that distance is below ``settle`` times each state's amplitude and every Floquet
+multiplier (eigenvalue of the monodromy ``Phi_(m-1) ... Phi_0``) lies inside the unit circle.
+An attracting orbit is then what the rest of the run would follow, to within that distance
+(which only shrinks), so the window is computed from it instead of integrated:
+
+* strobe states: the orbit's ``m`` states repeated, in the window's phase;
+* ``max |y_i|``: over one traversal of the orbit, on the same grid of phases;
+* lambda_1: the same tangent vector (the first unit vector at the window's start) stepped by
+  ``Phi_j`` and re-normalised every period, the log of each norm summed as the integrator does.
+
+A test that fails predicts from the leading multiplier when the next one can pass, and the
+integration goes on from where the test left it (its ``m`` periods are part of the transient).
+Points that never settle (chaotic, quasi-periodic, slowly attracted) are integrated in full.
+The chunks end the integrator's steps at their boundaries, so a chaotic trajectory is not the
+one of a single run (as with any change of tolerance); its statistics are.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .integrate import Grid, Tangent, initial_state, run_segment
+from .model import Model
+from .solver import Solver
+
+#: Forcing periods per chunk of the transient between tests for a settled orbit.
+CHUNK = 20
+#: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
+CANDIDATE = 1e-3
+
+
+@dataclass
+class Orbit:
+    """A periodic orbit the transient settled on.
+
+    Attributes
+    ----------
+    start : int
+        The forcing period at whose end the orbit was taken (its states are from there on).
+    states : numpy.ndarray
+        Its strobe states at the ends of periods ``start + 1 ... start + m``, shape ``(m, n_state)``.
+    jacobians : numpy.ndarray
+        The one-period Jacobians along it, ``(m, n_state, n_state)``: ``jacobians[j]`` maps a
+        tangent vector over period ``start + j + 1``.
+    maxabs : numpy.ndarray or None
+        ``max |y_i|`` over one traversal, on the window's grid of phases.
+    distance : float
+        The Newton step to the orbit, relative to each state's amplitude (at most ``settle``).
+    multiplier : float
+        The largest modulus of its Floquet multipliers (below 1).
+    """
+
+    start: int
+    states: np.ndarray
+    jacobians: np.ndarray
+    maxabs: np.ndarray | None
+    distance: float
+    multiplier: float
+
+    @property
+    def periods(self) -> int:
+        """Its period in forcing periods."""
+        return len(self.states)
+
+
+@dataclass
+class Window:
+    """What the last ``keep`` periods of a run from rest yield.
+
+    Attributes
+    ----------
+    samples : numpy.ndarray
+        The strobe states at the ends of the window's periods, ``(keep, n_state)``.
+    maxabs : numpy.ndarray or None
+        ``max |y_i|`` over the window (with ``max_per_period``).
+    log_r : float
+        The tangent vector's log stretch over the window (0 without ``lyapunov``).
+    history : numpy.ndarray or None
+        Rows ``(t, accumulated log stretch)`` at each re-normalisation (with ``lyapunov``).
+    orbit : Orbit or None
+        The periodic orbit the window was computed from, or None if it was integrated.
+    """
+
+    samples: np.ndarray
+    maxabs: np.ndarray | None
+    log_r: float
+    history: np.ndarray | None
+    orbit: Orbit | None
+
+
+def measure_window(
+    model: Model,
+    params: Mapping[str, float],
+    solver: Solver,
+    *,
+    periods: int,
+    keep: int,
+    y0: Any = None,
+    lyapunov: bool = True,
+    max_per_period: int = 0,
+    settle: float | None = None,
+    max_period: int = 32,
+) -> Window:
+    """``periods`` forcing periods from ``y0`` (rest by default), measured over the last ``keep``.
+
+    Parameters
+    ----------
+    model : Model
+        The compiled model.
+    params : mapping of str to float
+        The point's full parameters.
+    solver : Solver
+        Integration settings.
+    periods, keep : int
+        Forcing periods in all, and how many of the last are measured (``1 <= keep <= periods``).
+    y0 : optional
+        Initial state (default: rest).
+    lyapunov : bool
+        Carry one tangent vector over the window (lambda_1).
+    max_per_period : int
+        Take ``max |y_i|`` over the window on this many points a period (0: not at all).
+    settle : float, optional
+        Take a periodic orbit the transient settles on to this distance (relative to each
+        state's amplitude) instead of integrating the rest (None: integrate everything).
+    max_period : int
+        The longest period looked for when settling (at least 1).
+
+    Returns
+    -------
+    Window
+        The window's strobe states, amplitudes and tangent stretch.
+    """
+    if not 1 <= keep <= periods:
+        raise ValueError(f"keep={keep} must be in 1..periods ({periods})")
+    check_settle(settle)
+    if max_period < 1:
+        raise ValueError(f"max_period={max_period} must be at least 1")
+    run = _Run(model, model.work(params), model.forcing_period(params), solver, max_per_period)
+    y = initial_state(model, y0)
+    first = periods - keep
+    if settle is None:
+        state = run.advance(0, y, first, 0.0) if first > 0 else (y, 0.0)
+        return run.window(first, *state, keep, lyapunov)
+    found = _transient(run, y, first, settle, max_period)
+    if isinstance(found, Orbit):
+        return _from_orbit(run, found, first, keep, lyapunov)
+    return run.window(first, *found, keep, lyapunov)
+
+
+def check_settle(settle: float | None) -> float | None:
+    """``settle`` itself, if it is None or in (0, 1); a ValueError naming it otherwise."""
+    if settle is not None and not (isinstance(settle, (int, float)) and 0.0 < settle < 1.0):
+        raise ValueError(f"settle={settle!r} must be a distance in (0, 1), or None to integrate every period")
+    return settle
+
+
+class _Run:
+    """One point's integrations: the model, its work array, the forcing period and the solver."""
+
+    def __init__(self, model: Model, w: np.ndarray, period: float, solver: Solver, max_per_period: int):
+        self.model, self.w, self.period, self.solver = model, w, period, solver
+        self.max_per_period = int(max_per_period)
+
+    def advance(self, k: int, y: np.ndarray, n: int, h: float, samples: bool = False) -> tuple:
+        """From the end of period k over n periods: (y, h), or (y, h, strobe states) with ``samples``."""
+        T = self.period
+        grid = Grid((k + 1) * T, T, n) if samples else None
+        seg = run_segment(self.model, self.w, k * T, y, (k + n) * T, self.solver, period=T, samples=grid, h=h)
+        return (seg.y, seg.h, seg.samples) if samples else (seg.y, seg.h)
+
+    def maxgrid(self, k: int, n: int) -> Grid | None:
+        """The max-grid over periods k+1 ... k+n (None without ``max_per_period``)."""
+        m = self.max_per_period
+        return Grid(k * self.period, self.period / m, m * n + 1) if m > 0 else None
+
+    def window(self, first: int, y: np.ndarray, h: float, keep: int, lyapunov: bool) -> Window:
+        """The window integrated: periods first+1 ... first+keep from y."""
+        T, n = self.period, self.model.n_state
+        tangent = None
+        if lyapunov:
+            phi = np.zeros((n, 1))
+            phi[0, 0] = 1.0
+            tangent = Tangent(phi=phi, qr_t0=first * T, qr_dt=T, history=np.zeros((keep + 16, 2)))
+        seg = run_segment(
+            self.model,
+            self.w,
+            first * T,
+            y,
+            (first + keep) * T,
+            self.solver,
+            period=T,
+            samples=Grid((first + 1) * T, T, keep),
+            maxgrid=self.maxgrid(first, keep),
+            tangent=tangent,
+            h=h,
+        )
+        maxabs = seg.maxabs if self.max_per_period > 0 else None
+        if tangent is None:
+            return Window(seg.samples, maxabs, 0.0, None, None)
+        history = tangent.history[: tangent.n_history].copy()
+        return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None)
+
+    def traverse(self, k: int, y: np.ndarray, m: int, h: float) -> tuple:
+        """m periods from the end of period k, with the one-period Jacobians: (states, jacobians, maxabs, h)."""
+        T, n = self.period, self.model.n_state
+        states, jacobians, maxabs = np.empty((m, n)), np.empty((m, n, n)), np.zeros(n)
+        for j in range(m):
+            tangent = Tangent(phi=np.eye(n), qr_t0=0.0, qr_dt=math.inf, history=np.zeros((1, n + 1)))
+            seg = run_segment(
+                self.model,
+                self.w,
+                (k + j) * T,
+                y,
+                (k + j + 1) * T,
+                self.solver,
+                period=T,
+                maxgrid=self.maxgrid(k + j, 1),
+                tangent=tangent,
+                h=h,
+            )
+            y, h = seg.y, seg.h
+            states[j], jacobians[j] = y, tangent.phi
+            maxabs = np.maximum(maxabs, seg.maxabs)
+        return states, jacobians, (maxabs if self.max_per_period > 0 else None), h
+
+
+def _transient(run: _Run, y: np.ndarray, first: int, settle: float, max_period: int) -> Orbit | tuple:
+    """The transient in chunks: the orbit it settles on, or (y, h) at the end of period ``first``."""
+    k, h, next_test = 0, 0.0, 0
+    strobe = np.empty((0, run.model.n_state))
+    while k < first:
+        n = min(CHUNK, first - k)
+        y, h, samples = run.advance(k, y, n, h, samples=True)
+        k += n
+        strobe = np.concatenate([strobe, samples])[-(2 * max_period + 1) :]
+        scale = np.abs(strobe).max(axis=0) + run.solver.atol
+        m = _repeats(strobe, scale, max_period)
+        if m == 0 or k < next_test or k + m > first:
+            continue
+        states, jacobians, maxabs, h_after = run.traverse(k, y, m, h)
+        monodromy = _product(jacobians)
+        step = np.linalg.solve(monodromy - np.eye(len(y)), states[-1] - y)
+        distance = float(np.max(np.abs(step) / scale))
+        multiplier = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
+        if distance <= settle and multiplier < 1.0:
+            return Orbit(k, states, jacobians, maxabs, distance, multiplier)
+        next_test = k + m + _periods_until(distance, settle, multiplier, m)
+        y, h, k = states[-1], h_after, k + m
+        strobe = np.concatenate([strobe, states])[-(2 * max_period + 1) :]
+    return y, h
+
+
+def _repeats(strobe: np.ndarray, scale: np.ndarray, max_period: int) -> int:
+    """The smallest m whose last m strobe states repeat the m before them to CANDIDATE, or 0."""
+    periods = np.arange(1, min(max_period, len(strobe) // 2) + 1)
+    tolerance = CANDIDATE * scale
+    near = np.all(np.abs(strobe[-1 - periods] - strobe[-1]) <= tolerance, axis=1)  # the last state only
+    for m in periods[near]:
+        if np.all(np.abs(strobe[-m:] - strobe[-2 * m : -m]) <= tolerance):
+            return int(m)
+    return 0
+
+
+def _product(jacobians: np.ndarray) -> np.ndarray:
+    """``jacobians[m-1] @ ... @ jacobians[0]``: the monodromy over the orbit's m periods."""
+    monodromy = np.eye(jacobians.shape[1])
+    for phi in jacobians:
+        monodromy = phi @ monodromy
+    return monodromy
+
+
+def _periods_until(distance: float, settle: float, multiplier: float, m: int) -> int:
+    """Forcing periods until a distance shrinking by ``multiplier`` every m periods is below ``settle``."""
+    if not (np.isfinite(distance) and 0.0 < multiplier < 1.0) or distance <= settle:
+        return CHUNK
+    return max(CHUNK, math.ceil(m * math.log(settle / distance) / math.log(multiplier)))
+
+
+def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) -> Window:
+    """The window of periods first+1 ... first+keep on the orbit, not integrated."""
+    m = orbit.periods
+    phase = (first - orbit.start) % m  # the orbit's index of the window's first period
+    index = (phase + np.arange(keep)) % m
+    samples = orbit.states[index]
+    if not lyapunov:
+        return Window(samples, orbit.maxabs, 0.0, None, orbit)
+    v = np.zeros(run.model.n_state)
+    v[0] = 1.0
+    logs = np.empty(keep)
+    for i, j in enumerate(index):
+        v = orbit.jacobians[j] @ v
+        norm = float(np.linalg.norm(v))
+        logs[i] = math.log(norm)
+        v /= norm
+    times = (first + 1 + np.arange(keep)) * run.period
+    history = np.column_stack([times, np.cumsum(logs)])
+    return Window(samples, orbit.maxabs, float(history[-1, 1]), history, orbit)

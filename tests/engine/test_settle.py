@@ -1,0 +1,101 @@
+"""analysis.engine.settle: the window of a run from rest, computed from the periodic orbit it settles on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.engine.lyapunov import batch_stderr
+from analysis.engine.orbits import period_of
+from analysis.engine.settle import measure_window
+from analysis.studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
+from analysis.studies.chaos_map import chaos_map
+
+# A linear damped oscillator x'' + c x' + k1 x = F cos(w t): its steady state and its Floquet
+# multipliers are known in closed form. (The spec needs k3 > 0: 1e-12 changes X by about 1e-11.)
+LINEAR = {"m": 1.0, "c": 0.4, "k1": 1.0, "k3": 1e-12, "F": 1.0, "w": 0.8}
+
+
+def _window(model, params, settle, *, periods=1440, keep=250):
+    return measure_window(
+        model, params, SWEEP_SOLVER, periods=periods, keep=keep, max_per_period=16, settle=settle, max_period=32
+    )
+
+
+def test_linear_oscillator_settles_on_its_closed_form_orbit(models):
+    """Steady state X cos(w t - phi) with X = F / sqrt((k1 - w^2)^2 + (c w)^2), tan(phi) = c w / (k1 - w^2);
+    both Floquet multipliers have modulus exp(-c T / 2); lambda_1 over the window tends to -c/2."""
+    model = models["duffing"]
+    p = model.params(LINEAR)
+    c, k1, w, F = (LINEAR[k] for k in ("c", "k1", "w", "F"))
+    amplitude = F / math.hypot(k1 - w * w, c * w)
+    phi = math.atan2(c * w, k1 - w * w)
+    period = 2 * math.pi / w
+    window = _window(model, p, SETTLE, periods=300, keep=100)
+    orbit = window.orbit
+    assert orbit is not None and orbit.periods == 1 and orbit.start < 100
+    assert orbit.multiplier == pytest.approx(math.exp(-c * period / 2), rel=1e-6)
+    expected = [amplitude * math.cos(phi), amplitude * w * math.sin(phi)]
+    assert np.allclose(window.samples, expected, rtol=0, atol=1e-6 * amplitude)
+    assert window.maxabs[0] == pytest.approx(amplitude, rel=1 - math.cos(math.pi / 16))
+    assert window.log_r / (100 * period) == pytest.approx(-c / 2, abs=2e-3)
+
+
+@pytest.mark.parametrize(
+    ("f", "alpha_deg", "periods"),
+    [(3.814, 183.4, 1), (5.802, 41.7, 2)],
+    ids=["period-1", "period-2"],
+)
+def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, alpha_deg, periods):
+    """The protocol integrated in full against the window computed from the settled orbit: strobe
+    states and amplitudes within the settling distance, lambda_1 within 1e-4 1/s (its standard
+    error is 1e-2 or more: the integrator re-normalises at the first step end after each period)."""
+    p = halfcar.params({"f": f, "alpha": math.radians(alpha_deg)})
+    full, settled = _window(halfcar, p, None), _window(halfcar, p, SETTLE)
+    assert full.orbit is None and settled.orbit is not None
+    assert settled.orbit.periods == periods == period_of(full.samples, max_period=32)
+    assert settled.orbit.distance <= SETTLE and settled.orbit.multiplier < 1
+    scale = np.abs(full.samples).max(axis=0)
+    assert np.all(np.abs(settled.samples - full.samples) <= 5 * SETTLE * scale)
+    assert np.all(np.abs(settled.maxabs - full.maxabs) <= 5 * SETTLE * full.maxabs)
+    T = halfcar.forcing_period(p)
+    assert settled.log_r / (250 * T) == pytest.approx(full.log_r / (250 * T), abs=1e-4)
+    assert settled.history.shape == full.history.shape
+    assert np.isfinite(batch_stderr(settled.history[:, 0], settled.history[:, 1:], 10)[0])
+
+
+def test_chaotic_point_is_integrated_in_full(halfcar):
+    """At f = 3.693 Hz, alpha = 330.2 degrees the motion is chaotic: no orbit is taken."""
+    p = halfcar.params({"f": 3.693, "alpha": math.radians(330.2)})
+    window = _window(halfcar, p, SETTLE)
+    assert window.orbit is None
+    assert period_of(window.samples, max_period=32) == 0
+    assert window.log_r > 0
+
+
+def test_no_settling_without_a_transient(models):
+    """keep == periods leaves no transient to cut short."""
+    model = models["duffing"]
+    window = _window(model, model.params(LINEAR), SETTLE, periods=40, keep=40)
+    assert window.orbit is None and window.samples.shape == (40, 2)
+
+
+@pytest.mark.parametrize("settle", [0.0, -1e-6, 1.0, "1e-6"])
+def test_bad_settle_is_named(models, settle):
+    model = models["duffing"]
+    with pytest.raises(ValueError, match="settle="):
+        _window(model, model.params(LINEAR), settle, periods=40, keep=10)
+    with pytest.raises(ValueError, match="settle="):
+        chaos_map(model, LINEAR, "F", [1.0], "w", [0.8], periods=40, keep=10, settle=settle)
+    with pytest.raises(ValueError, match="settle="):
+        bifurcation(model, LINEAR, "w", [0.8], periods=40, keep=10, settle=settle)
+
+
+def test_bad_window_is_named(models):
+    model = models["duffing"]
+    with pytest.raises(ValueError, match="keep=50"):
+        _window(model, model.params(LINEAR), SETTLE, periods=40, keep=50)
+    with pytest.raises(ValueError, match="max_period=0"):
+        measure_window(model, model.params(LINEAR), SWEEP_SOLVER, periods=40, keep=10, settle=SETTLE, max_period=0)
