@@ -19,8 +19,8 @@ one RHS evaluation beside a hand-written C version and each speed lever switched
 
 Output in ``--out``: ``bench.csv`` (work, tool, method, setting, error, wall-time median and
 spread over repeats, RHS evaluations), ``bench_ensemble.csv``, ``bench_throughput.csv``,
-``bench_ratios.csv`` (our speedup
-at equal or better error, (a) and (b)), ``bench_levers.csv``, ``bench_rhs_cost.csv``, the
+``bench_settle.csv`` (what taking settled orbits changes in (g)), ``bench_ratios.csv`` (our
+speedup at equal or better error, (a) and (b)), ``bench_levers.csv``, ``bench_rhs_cost.csv``, the
 work-precision plot ``work_precision.png``/``.pdf`` and ``bench.md``, the summary
 (:mod:`analysis.bench.report`).
 """
@@ -45,7 +45,7 @@ from .ours import bench_derivation, bench_levers, bench_lyapunov, bench_rhs_cost
 from .peers import load_peers
 from .report import markdown_summary, ratios, work_precision_figure
 from .steps import attribution_table
-from .throughput import throughput_tables
+from .throughput import settle_accuracy, throughput_tables
 from .work import T_ERROR, bench_methods, frame, our_methods, reference_state
 
 __all__ = ["T_ERROR", "jitcode_system", "lambdified_rhs", "reference_state", "run_bench", "sympy_rhs"]
@@ -140,6 +140,7 @@ def run_bench(
     ensemble.run_peers(peers)
     log("(f) sweep overhead, (g) chaos-map throughput, (h) the contact model")
     throughput = throughput_tables(quick=quick, standard_map=standard_map)
+    settle = settle_accuracy(2, 2) if quick else settle_accuracy()
     jax_peers = setup(["diffrax"])
     peers += jax_peers
     for peer in peers:
@@ -157,6 +158,7 @@ def run_bench(
         "bench": table,
         "bench_ensemble": ensemble.table(),
         "bench_throughput": throughput,
+        "bench_settle": settle,
         "bench_ratios": ratios(table),
         **_our_core_tables(model, p, ref, quick=quick, log=log),
     }
@@ -199,6 +201,7 @@ def _write_outputs(
         tables.get("bench_levers"),
         protocol,
         steps=tables.get("bench_steps"),
+        settle=tables.get("bench_settle"),
     )
     (out / "bench.md").write_text(summary)
     paths.append(out / "bench.md")

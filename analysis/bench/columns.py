@@ -46,6 +46,13 @@ BENCH_COLUMNS: dict[str, Column] = {
     "overhead_per_point_ms": Column("ms", "per point, the engine's wall time beyond the point's own work", ERROR),
     "points_per_s": Column("1/s", "sweep points per second of wall time", ESTIMATE),
     "standard_map_projected_s": Column("s", "the 161 x 144 chaos map at this rate (projected)", ESTIMATE),
+    "settled_vs_integrated_max": Column(
+        "1/s or 1", "largest difference, settled orbits taken against every period integrated", ERROR
+    ),
+    "settled_vs_reference_max": Column("1/s or 1", "largest difference, settled orbits against the reference", ERROR),
+    "integrated_vs_reference_max": Column(
+        "1/s or 1", "largest difference, every period integrated against the reference", ERROR
+    ),
     "peer": Column(_TEXT, "the peer's tool, method and setting"),
     "peer_error": Column("m, rad, m/s, rad/s", "the peer's error at t = 10 s (as error_t10)", ERROR),
     "peer_s": Column("s", "the peer's wall time (median)", ERROR),

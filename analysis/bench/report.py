@@ -168,6 +168,25 @@ def throughput_lines(throughput: pd.DataFrame) -> list[str]:
     return lines
 
 
+def _settle_lines(settle: pd.DataFrame) -> list[str]:
+    """(g)'s accuracy: the settled map against the integrated one and both against the reference."""
+    lines = [
+        "",
+        "(g) settled orbits taken against every period integrated, both against the protocol integrated at",
+        "rtol 1e-10, over the points periodic with the same period in all three (largest difference;",
+        "lambda_1 in 1/s, amplitudes relative):",
+        "",
+        "| quantity | points | settled - integrated | settled - reference | integrated - reference |",
+        "|---|---|---|---|---|",
+    ]
+    for r in settle.to_dict("records"):
+        lines.append(
+            f"| {r['setting']} | {r['points']} | {_fmt(r['settled_vs_integrated_max'], 2)} "
+            f"| {_fmt(r['settled_vs_reference_max'], 2)} | {_fmt(r['integrated_vs_reference_max'], 2)} |"
+        )
+    return lines
+
+
 def _fmt(x: Any, digits: int = 3) -> str:
     return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
 
@@ -182,6 +201,7 @@ def markdown_summary(
     protocol: dict[str, Any],
     *,
     steps: pd.DataFrame | None = None,
+    settle: pd.DataFrame | None = None,
 ) -> str:
     """bench.md: every table of the run, the ratios measured in it, and the load it ran under.
 
@@ -205,6 +225,9 @@ def markdown_summary(
     steps
         bench_steps.csv's rows (:func:`~analysis.bench.steps.attribution_table`; None: no
         section).
+    settle
+        bench_settle.csv's rows (:func:`~analysis.bench.throughput.settle_accuracy`; None or
+        empty: no section).
 
     Returns
     -------
@@ -214,7 +237,10 @@ def markdown_summary(
     lines = _run_lines(table, protocol) + _ratio_lines(ratio)
     if ensemble is not None and not ensemble.empty:
         lines += _ensemble_lines(ensemble)
-    lines += throughput_lines(throughput) + _cost_lines(cost)
+    lines += throughput_lines(throughput)
+    if settle is not None and not settle.empty:
+        lines += _settle_lines(settle)
+    lines += _cost_lines(cost)
     if levers is not None:
         lines += _lever_lines(levers)
     if steps is not None:

@@ -201,9 +201,71 @@ def _long_run(model: Model) -> float:
 
 
 def _sweep_seconds(sweep: Sweep, workers: int) -> float:
+    return _timed_sweep(sweep, workers)[0]
+
+
+def _timed_sweep(sweep: Sweep, workers: int) -> tuple[float, pd.DataFrame]:
     with process_pool(workers) as pool, tempfile.TemporaryDirectory() as work:
         pool.submit(int, 1).result()
-        return _timed(lambda: run(sweep, workdir=work, executor=pool, progress=False))[0]
+        return _timed(lambda: run(sweep, workdir=work, executor=pool, progress=False))
+
+
+#: The reference of :func:`settle_accuracy`: the protocol integrated in full at these tolerances.
+REFERENCE_SOLVER = SWEEP_SOLVER.replace(rtol=1e-10, atol=1e-12)
+
+
+def settle_accuracy(n_f: int = 6, n_alpha: int = 8) -> pd.DataFrame:
+    """(g) What taking settled orbits changes: the chaos map's points with and without it, and a reference.
+
+    The grid of :func:`bench_chaos_map` three times on two workers: settled orbits taken (the
+    default), every period integrated, and every period integrated at
+    :data:`REFERENCE_SOLVER`. Compared over the points whose period (not 0) is the same in all
+    three.
+
+    Parameters
+    ----------
+    n_f, n_alpha
+        The grid.
+
+    Returns
+    -------
+    pandas.DataFrame
+        bench_settle.csv: one row per measured column (lambda_1 in 1/s, each ``max_abs_<c>``
+        relative to its value): ``points`` compared, and the largest difference of the settled
+        map from the integrated one, of the settled map from the reference, and of the
+        integrated map from the reference.
+    """
+    model = load_model("halfcar")
+    settled = _timed_sweep(_map_sweep(model, n_f, n_alpha), 2)[1]
+    full = _timed_sweep(_map_sweep(model, n_f, n_alpha, settle=None), 2)[1]
+    sweep = chaos_map(
+        model,
+        None,
+        "f",
+        linspace(2.0, 6.0, n_f),
+        "alpha",
+        linspace(0.0, math.radians(357.5), n_alpha),
+        solver=REFERENCE_SOLVER,
+        settle=None,
+    )
+    reference = _timed_sweep(sweep, 2)[1]
+    period = settled["orbit_period"]
+    same = (period > 0) & (period == full["orbit_period"]) & (period == reference["orbit_period"])
+    rows = []
+    for column in ["lambda1", *(f"max_abs_{c}" for c in model.coordinates)]:
+        scale = 1.0 if column == "lambda1" else reference[column][same].abs()
+        a, b, ref = (t[column][same] for t in (settled, full, reference))
+        rows.append(
+            {
+                "work": "g: chaos map, settled orbits against every period integrated",
+                "setting": column if column == "lambda1" else f"{column} (relative)",
+                "points": int(same.sum()),
+                "settled_vs_integrated_max": float((abs(a - b) / scale).max()),
+                "settled_vs_reference_max": float((abs(a - ref) / scale).max()),
+                "integrated_vs_reference_max": float((abs(b - ref) / scale).max()),
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def bench_contact(*, fig5: bool = True) -> list[dict[str, Any]]:

@@ -4,25 +4,31 @@ The sweeps' protocol (the paper's) integrates ``periods`` forcing periods from r
 the last ``keep`` of them: their strobe states, ``max |y_i|``, and the largest Lyapunov exponent
 of one tangent vector re-normalised every period. :func:`measure_window` runs it.
 
-With ``settle`` set, the transient is integrated in chunks, and once the strobe states repeat
-with some period ``m`` (at most ``max_period``) the state is tested for lying on a stable
-periodic orbit: over ``m`` periods the one-period Jacobians ``Phi_j`` are integrated with the
-state, one Newton step of ``y(m T) = y(0)`` gives the distance to the orbit, and the orbit is
-taken when that distance is below ``settle`` times each state's amplitude and every Floquet
-multiplier (eigenvalue of the monodromy ``Phi_(m-1) ... Phi_0``) lies inside the unit circle.
-An attracting orbit is then what the rest of the run would follow, to within that distance
-(which only shrinks), so the window is computed from it instead of integrated:
+With ``settle`` set, the transient is integrated in chunks, and where the strobe states repeat
+with some period ``m`` (at most ``max_period``, to 1e-3 of each state's largest value) the run is
+tested for settling on a stable periodic orbit. The next ``m`` periods are integrated with the
+one-period Jacobians ``Phi_j``, and one Newton step of ``y(m T) = y(0)`` with the monodromy
+``M = Phi_(m-1) ... Phi_0`` gives the run's offset from the orbit. That offset, carried by the
+``Phi_j`` to the window's start, is the run's distance from the orbit there; the test passes
+when it is at most ``settle`` of each state's largest value and every Floquet multiplier
+(eigenvalue of ``M``) lies inside the unit circle. The orbit is then found by Newton at
+:data:`FINER` times the run's tolerances, with its Jacobians, and the window is computed from it
+instead of integrated:
 
-* strobe states: the orbit's ``m`` states repeated, in the window's phase;
+* strobe states: the orbit's states repeated, in the window's phase;
 * ``max |y_i|``: over one traversal of the orbit, on the same grid of phases;
 * lambda_1: the same tangent vector (the first unit vector at the window's start) stepped by
-  ``Phi_j`` and re-normalised every period, the log of each norm summed as the integrator does.
+  the ``Phi_j`` and re-normalised every period, the log of each norm summed as the integrator
+  does. The Jacobians being integrated at the finer tolerances, this is closer to the protocol
+  integrated at those tolerances than the protocol at the run's own is.
 
-A test that fails predicts from the leading multiplier when the next one can pass, and the
-integration goes on from where the test left it (its ``m`` periods are part of the transient).
-Points that never settle (chaotic, quasi-periodic, slowly attracted) are integrated in full.
-The chunks end the integrator's steps at their boundaries, so a chaotic trajectory is not the
-one of a single run (as with any change of tolerance); its statistics are.
+A test whose offset is too large for the linear prediction (above 1e-3) predicts from the
+leading multiplier when the next can pass; a test whose prediction fails means the run will not
+be near enough by the window, and the rest is integrated in one piece. A test's ``m`` periods
+are part of the run, so nothing is integrated twice. Points that never settle (chaotic,
+quasi-periodic, slowly attracted) are integrated in full, but in chunks: the chunks end the
+integrator's steps at their boundaries, so a chaotic trajectory is not the one of a single run
+(as with any change of tolerance); its statistics are.
 """
 
 from __future__ import annotations
@@ -42,6 +48,10 @@ from .solver import Solver
 CHUNK = 20
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
+#: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
+#: applies the same Jacobians hundreds of times, so their error adds up coherently where the
+#: integrated window's errors vary from period to period.
+FINER = 1e-3
 
 
 @dataclass
@@ -51,7 +61,8 @@ class Orbit:
     Attributes
     ----------
     start : int
-        The forcing period at whose end the orbit was taken (its states are from there on).
+        The forcing period at whose end the test passed (the orbit's phase: its states are
+        those at the ends of periods ``start + 1``, ``start + 2``, ...).
     states : numpy.ndarray
         Its strobe states at the ends of periods ``start + 1 ... start + m``, shape ``(m, n_state)``.
     jacobians : numpy.ndarray
@@ -60,7 +71,8 @@ class Orbit:
     maxabs : numpy.ndarray or None
         ``max |y_i|`` over one traversal, on the window's grid of phases.
     distance : float
-        The Newton step to the orbit, relative to each state's amplitude (at most ``settle``).
+        The run's predicted distance from the orbit at the window's start, relative to each
+        state's largest value (at most ``settle``).
     multiplier : float
         The largest modulus of its Floquet multipliers (below 1).
     """
@@ -175,6 +187,10 @@ class _Run:
     def __init__(self, model: Model, w: np.ndarray, period: float, solver: Solver, max_per_period: int):
         self.model, self.w, self.period, self.solver = model, w, period, solver
         self.max_per_period = int(max_per_period)
+        adaptive = solver.method != "rk4"
+        self.finer = (
+            solver.replace(rtol=max(solver.rtol * FINER, 1e-13), atol=solver.atol * FINER) if adaptive else solver
+        )
 
     def advance(self, k: int, y: np.ndarray, n: int, h: float, samples: bool = False) -> tuple:
         """From the end of period k over n periods: (y, h), or (y, h, strobe states) with ``samples``."""
@@ -215,8 +231,12 @@ class _Run:
         history = tangent.history[: tangent.n_history].copy()
         return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None)
 
-    def traverse(self, k: int, y: np.ndarray, m: int, h: float) -> tuple:
-        """m periods from the end of period k, with the one-period Jacobians: (states, jacobians, maxabs, h)."""
+    def traverse(self, k: int, y: np.ndarray, m: int, h: float, *, finer: bool = False) -> tuple:
+        """m periods from the end of period k, with the one-period Jacobians: (states, jacobians, maxabs, h).
+
+        At the run's tolerances, or at :data:`FINER` times them with ``finer``.
+        """
+        solver = self.finer if finer else self.solver
         T, n = self.period, self.model.n_state
         states, jacobians, maxabs = np.empty((m, n)), np.empty((m, n, n)), np.zeros(n)
         for j in range(m):
@@ -227,7 +247,7 @@ class _Run:
                 (k + j) * T,
                 y,
                 (k + j + 1) * T,
-                self.solver,
+                solver,
                 period=T,
                 maxgrid=self.maxgrid(k + j, 1),
                 tangent=tangent,
@@ -244,25 +264,81 @@ def _transient(run: _Run, y: np.ndarray, first: int, settle: float, max_period: 
     k, h, next_test = 0, 0.0, 0
     strobe = np.empty((0, run.model.n_state))
     while k < first:
-        n = min(CHUNK, first - k)
-        y, h, samples = run.advance(k, y, n, h, samples=True)
-        k += n
+        if next_test > first:  # no test can pass: the rest in one run
+            return run.advance(k, y, first - k, h)
+        y, h, samples = run.advance(k, y, min(CHUNK, first - k), h, samples=True)
+        k += len(samples)
         strobe = np.concatenate([strobe, samples])[-(2 * max_period + 1) :]
         scale = np.abs(strobe).max(axis=0) + run.solver.atol
         m = _repeats(strobe, scale, max_period)
         if m == 0 or k < next_test or k + m > first:
             continue
-        states, jacobians, maxabs, h_after = run.traverse(k, y, m, h)
-        monodromy = _product(jacobians)
-        step = np.linalg.solve(monodromy - np.eye(len(y)), states[-1] - y)
-        distance = float(np.max(np.abs(step) / scale))
-        multiplier = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
-        if distance <= settle and multiplier < 1.0:
-            return Orbit(k, states, jacobians, maxabs, distance, multiplier)
-        next_test = k + m + _periods_until(distance, settle, multiplier, m)
-        y, h, k = states[-1], h_after, k + m
+        found, wait, (states, h) = _test(run, k, y, m, h, scale, first, settle)
+        if found is not None:
+            return found
+        y, k, next_test = states[-1], k + m, k + m + wait
         strobe = np.concatenate([strobe, states])[-(2 * max_period + 1) :]
     return y, h
+
+
+def _test(
+    run: _Run, k: int, y: np.ndarray, m: int, h: float, scale: np.ndarray, first: int, settle: float
+) -> tuple[Orbit | None, float, tuple[np.ndarray, float]]:
+    """Whether the run, at y after period k, settles on a period-m orbit by period ``first``.
+
+    Returns the orbit (or None), the periods to wait before the next test (``inf``: no test can
+    pass), and the run's own m next strobe states and step size (to go on from).
+    """
+    states, jacobians, _, h_after = run.traverse(k, y, m, h)
+    monodromy = _product(jacobians)
+    multiplier = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
+    step = _newton_step(monodromy, states[-1] - y)
+    distance = float(np.max(np.abs(step) / scale))
+    if not multiplier < 1.0:
+        return None, 5 * CHUNK, (states, h_after)
+    if distance > CANDIDATE:  # too far for the linear prediction: wait until it is near enough
+        return None, _periods_until(distance, CANDIDATE, multiplier, m), (states, h_after)
+    # the run's offset from the orbit, -step, carried to the window's start by the Jacobians
+    offset = -step
+    for j in range(first - k):
+        offset = jacobians[j % m] @ offset
+    predicted = float(np.max(np.abs(offset) / scale))
+    if predicted > settle:
+        return None, math.inf, (states, h_after)
+    orbit = _refine(run, k, y + step, m, scale, settle)
+    if orbit is None:
+        return None, math.inf, (states, h_after)
+    return Orbit(k, *orbit, distance=predicted, multiplier=multiplier), 0, (states, h_after)
+
+
+def _newton_step(monodromy: np.ndarray, residual: np.ndarray) -> np.ndarray:
+    """The Newton step of ``y(m T) - y(0) = 0``: ``-(M - I)^-1 residual``."""
+    return -np.linalg.solve(monodromy - np.eye(len(residual)), residual)
+
+
+def _refine(
+    run: _Run, k: int, y: np.ndarray, m: int, scale: np.ndarray, settle: float, iterations: int = 4
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+    """Newton from y at the end of period k onto the orbit: (states, jacobians, maxabs), or None.
+
+    Integrated at :data:`FINER` times the run's tolerances. Converged when a step is at most
+    ``settle`` of the scale (the integration's own noise, about rtol / (1 - multiplier), keeps
+    Newton from going far below the run's tolerance); None when it is not after ``iterations``
+    steps. The orbit is returned at its minimal period (a divisor of m).
+    """
+    for _ in range(iterations):
+        states, jacobians, maxabs, _ = run.traverse(k, y, m, 0.0, finer=True)
+        step = _newton_step(_product(jacobians), states[-1] - y)
+        if np.max(np.abs(step) / scale) <= settle:
+            d = next(d for d in range(1, m + 1) if m % d == 0 and _closes(states[d - 1], y, scale, settle))
+            return states[:d], jacobians[:d], maxabs
+        y = y + step
+    return None
+
+
+def _closes(a: np.ndarray, b: np.ndarray, scale: np.ndarray, settle: float) -> bool:
+    """Whether two states agree to a few ``settle`` of the scale (a period-d orbit within a period-m one)."""
+    return bool(np.max(np.abs(a - b) / scale) <= 10 * settle)
 
 
 def _repeats(strobe: np.ndarray, scale: np.ndarray, max_period: int) -> int:
@@ -284,11 +360,11 @@ def _product(jacobians: np.ndarray) -> np.ndarray:
     return monodromy
 
 
-def _periods_until(distance: float, settle: float, multiplier: float, m: int) -> int:
-    """Forcing periods until a distance shrinking by ``multiplier`` every m periods is below ``settle``."""
-    if not (np.isfinite(distance) and 0.0 < multiplier < 1.0) or distance <= settle:
+def _periods_until(distance: float, target: float, multiplier: float, m: int) -> int:
+    """Forcing periods until a distance shrinking by ``multiplier`` every m periods is below ``target``."""
+    if not (np.isfinite(distance) and 0.0 < multiplier < 1.0) or distance <= target:
         return CHUNK
-    return max(CHUNK, math.ceil(m * math.log(settle / distance) / math.log(multiplier)))
+    return max(CHUNK, math.ceil(m * math.log(target / distance) / math.log(multiplier)))
 
 
 def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) -> Window:

@@ -10,6 +10,7 @@ import pytest
 from analysis.engine.lyapunov import batch_stderr
 from analysis.engine.orbits import period_of
 from analysis.engine.settle import measure_window
+from analysis.engine.solver import Solver
 from analysis.studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from analysis.studies.chaos_map import chaos_map
 
@@ -50,8 +51,9 @@ def test_linear_oscillator_settles_on_its_closed_form_orbit(models):
 )
 def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, alpha_deg, periods):
     """The protocol integrated in full against the window computed from the settled orbit: strobe
-    states and amplitudes within the settling distance, lambda_1 within 1e-4 1/s (its standard
-    error is 1e-2 or more: the integrator re-normalises at the first step end after each period)."""
+    states and amplitudes within the settling distance. lambda_1 against the protocol integrated
+    at rtol 1e-10: the orbit's Jacobians are integrated at 1e-3 the sweep's tolerances, so it
+    agrees with that reference to 2e-5 1/s, closer than the protocol at the sweep's own rtol 1e-7."""
     p = halfcar.params({"f": f, "alpha": math.radians(alpha_deg)})
     full, settled = _window(halfcar, p, None), _window(halfcar, p, SETTLE)
     assert full.orbit is None and settled.orbit is not None
@@ -60,8 +62,10 @@ def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, al
     scale = np.abs(full.samples).max(axis=0)
     assert np.all(np.abs(settled.samples - full.samples) <= 5 * SETTLE * scale)
     assert np.all(np.abs(settled.maxabs - full.maxabs) <= 5 * SETTLE * full.maxabs)
-    T = halfcar.forcing_period(p)
-    assert settled.log_r / (250 * T) == pytest.approx(full.log_r / (250 * T), abs=1e-4)
+    reference = measure_window(halfcar, p, Solver("dop853", 1e-10, 1e-12), periods=1440, keep=250)
+    rate = 1 / (250 * halfcar.forcing_period(p))
+    assert settled.log_r * rate == pytest.approx(reference.log_r * rate, abs=2e-5)
+    assert abs(settled.log_r - reference.log_r) <= abs(full.log_r - reference.log_r)
     assert settled.history.shape == full.history.shape
     assert np.isfinite(batch_stderr(settled.history[:, 0], settled.history[:, 1:], 10)[0])
 

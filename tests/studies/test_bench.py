@@ -57,6 +57,13 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     full = chaos_map["setting"] == "the 3 x 2 map in full, 2 workers"  # --standard-map, shrunk
     assert full.sum() == 1 and chaos_map.loc[full, "points"].item() == 6 and (chaos_map.loc[~full, "points"] == 4).all()
     assert chaos_map.loc[full, "standard_map_projected_s"].isna().all()  # measured, not projected
+    assert (chaos_map["setting"] == "2 workers, every period integrated (settle=None)").sum() == 1
+    # settled orbits against every period integrated, on the 2 x 2 map's periodic points
+    settle = pd.read_csv(tmp_path / "bench_settle.csv").set_index("setting")
+    assert settle.loc["lambda1", "points"] >= 1
+    amplitudes = settle.drop(index="lambda1")
+    assert len(amplitudes) == 4 and (amplitudes["settled_vs_integrated_max"] < 1e-5).all()
+    assert "settled orbits taken against every period integrated" in result["summary"]
     assert (tmp_path / "work_precision.png").stat().st_size > 10_000
     assert "speedup" in result["summary"] and "Ensemble" in result["summary"]
     assert "measured / target" in result["summary"]
