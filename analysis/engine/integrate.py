@@ -261,6 +261,9 @@ class Segment:
     steps : numpy.ndarray or None
         With ``step_log``: one row per attempted step, ``(t, h, kind, switch)`` (``kind`` indexes
         :data:`STEP_KINDS`, ``switch`` the crossed surface or -1); None otherwise.
+    repeated : int
+        With ``repeat``: the period m with which the samples repeated, the run then ended after
+        that step (``t`` before ``t_end``); 0 otherwise.
     """
 
     t: float
@@ -275,6 +278,8 @@ class Segment:
     n_jumps: int = 0
     #: with ``step_log``: one row per attempted step (t, h, kind index into STEP_KINDS, switch or -1)
     steps: np.ndarray | None = None
+    #: with ``repeat``: the period with which the samples repeated (the run ended early), else 0
+    repeated: int = 0
 
 
 def run_segment(
@@ -291,6 +296,7 @@ def run_segment(
     tangent: Tangent | None = None,
     h: float = 0.0,
     step_log: int = 0,
+    repeat: tuple[int, float] | None = None,
 ) -> Segment:
     """One call into the C integrator from ``(t0, y0)`` to ``t_end``.
 
@@ -321,6 +327,11 @@ def run_segment(
         Initial step size (0: chosen by the integrator).
     step_log : int, optional
         Record up to this many attempted steps (diagnostics; see :data:`STEP_KINDS`).
+    repeat : (int, float), optional
+        ``(max_period, tol)``: end the run after the step in which the samples first repeat
+        with a period m <= max_period (the last m equal the m before them to ``tol`` times each
+        state's largest ``|value|`` over the last ``2 max_period + 1`` samples, plus atol). The
+        steps up to there are those of a run without it.
 
     Returns
     -------
@@ -347,6 +358,8 @@ def run_segment(
     if step_log > 0:
         keep.append(ffi.from_buffer("double[]", log_array))
         run.step_log, run.step_log_cap = keep[-1], int(step_log)
+    if repeat is not None:
+        run.repeat_max, run.repeat_tol = int(repeat[0]), float(repeat[1])
     buf_y = ffi.from_buffer("double[]", y)
     status = lib.hc_integrate(run, ffi.from_buffer("double[]", w), float(t0), buf_y, float(t_end))
     if tangent is not None:
@@ -364,6 +377,7 @@ def run_segment(
         n_events=run.n_events,
         n_jumps=run.n_jumps,
         steps=log_array[: run.n_step_log] if step_log > 0 else None,
+        repeated=run.repeated,
     )
     if status != 0:
         raise _failure(model, status, run, segment, solver, period)

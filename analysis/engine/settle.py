@@ -4,9 +4,10 @@ The sweeps' protocol (the paper's) integrates ``periods`` forcing periods from r
 the last ``keep`` of them: their strobe states, ``max |y_i|``, and the largest Lyapunov exponent
 of one tangent vector re-normalised every period. :func:`measure_window` runs it.
 
-With ``settle`` set, the transient is integrated in chunks, and where the strobe states repeat
-with some period ``m`` (at most ``max_period``, to 1e-3 of each state's largest value) the run is
-tested for settling on a stable periodic orbit. The next ``m`` periods are integrated with the
+With ``settle`` set, the transient is one run that the integrator ends early where the strobe
+states repeat with some period ``m`` (at most ``max_period``, to 1e-3 of each state's largest
+value; ``run_segment(repeat=...)``), and there the run is tested for settling on a stable
+periodic orbit. The next ``m`` periods are integrated with the
 one-period Jacobians ``Phi_j``, and one Newton step of ``y(m T) = y(0)`` with the monodromy
 ``M = Phi_(m-1) ... Phi_0`` gives the run's offset from the orbit. That offset, carried by the
 ``Phi_j`` to the window's start, is the run's distance from the orbit there; the test passes
@@ -25,10 +26,8 @@ instead of integrated:
 A test whose offset is too large for the linear prediction (above 1e-3) predicts from the
 leading multiplier when the next can pass; a test whose prediction fails means the run will not
 be near enough by the window, and the rest is integrated in one piece. A test's ``m`` periods
-are part of the run, so nothing is integrated twice. Points that never settle (chaotic,
-quasi-periodic, slowly attracted) are integrated in full, but in chunks: the chunks end the
-integrator's steps at their boundaries, so a chaotic trajectory is not the one of a single run
-(as with any change of tolerance); its statistics are.
+are part of the run, so nothing is integrated twice. A transient whose strobe states never
+repeat (chaotic, quasi-periodic) is integrated exactly as without ``settle``, step for step.
 """
 
 from __future__ import annotations
@@ -44,8 +43,8 @@ from .integrate import Grid, Tangent, initial_state, run_segment
 from .model import Model
 from .solver import Solver
 
-#: Forcing periods per chunk of the transient between tests for a settled orbit.
-CHUNK = 20
+#: The fewest forcing periods between two tests for a settled orbit.
+MIN_WAIT = 20
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
@@ -192,12 +191,31 @@ class _Run:
             solver.replace(rtol=max(solver.rtol * FINER, 1e-13), atol=solver.atol * FINER) if adaptive else solver
         )
 
-    def advance(self, k: int, y: np.ndarray, n: int, h: float, samples: bool = False) -> tuple:
-        """From the end of period k over n periods: (y, h), or (y, h, strobe states) with ``samples``."""
+    def advance(self, k: int, y: np.ndarray, n: int, h: float) -> tuple[np.ndarray, float]:
+        """From the end of period k over n periods: (y, h)."""
         T = self.period
-        grid = Grid((k + 1) * T, T, n) if samples else None
-        seg = run_segment(self.model, self.w, k * T, y, (k + n) * T, self.solver, period=T, samples=grid, h=h)
-        return (seg.y, seg.h, seg.samples) if samples else (seg.y, seg.h)
+        seg = run_segment(self.model, self.w, k * T, y, (k + n) * T, self.solver, period=T, h=h)
+        return seg.y, seg.h
+
+    def until_repeat(self, k: int, y: np.ndarray, n: int, h: float, max_period: int) -> tuple:
+        """From the end of period k over at most n periods, ended where the strobe states repeat.
+
+        Returns (y, h, the strobe states, their period m or 0 when they never repeated).
+        """
+        T = self.period
+        seg = run_segment(
+            self.model,
+            self.w,
+            k * T,
+            y,
+            (k + n) * T,
+            self.solver,
+            period=T,
+            samples=Grid((k + 1) * T, T, n),
+            h=h,
+            repeat=(max_period, CANDIDATE),
+        )
+        return seg.y, seg.h, seg.samples, seg.repeated
 
     def maxgrid(self, k: int, n: int) -> Grid | None:
         """The max-grid over periods k+1 ... k+n (None without ``max_per_period``)."""
@@ -260,25 +278,31 @@ class _Run:
 
 
 def _transient(run: _Run, y: np.ndarray, first: int, settle: float, max_period: int) -> Orbit | tuple:
-    """The transient in chunks: the orbit it settles on, or (y, h) at the end of period ``first``."""
-    k, h, next_test = 0, 0.0, 0
-    strobe = np.empty((0, run.model.n_state))
+    """The transient: the orbit it settles on, or (y, h) at the end of period ``first``.
+
+    One run that ends early where the strobe states repeat (its steps are those of a run without
+    that check, so a transient that never repeats is integrated exactly as without ``settle``);
+    from there each test, the wait it asks for, and again.
+    """
+    k, h = 0, 0.0
     while k < first:
-        if next_test > first:  # no test can pass: the rest in one run
-            return run.advance(k, y, first - k, h)
-        y, h, samples = run.advance(k, y, min(CHUNK, first - k), h, samples=True)
-        k += len(samples)
-        strobe = np.concatenate([strobe, samples])[-(2 * max_period + 1) :]
-        scale = np.abs(strobe).max(axis=0) + run.solver.atol
-        m = _repeats(strobe, scale, max_period)
-        if m == 0 or k < next_test or k + m > first:
-            continue
+        y_end, h_end, strobe, m = run.until_repeat(k, y, first - k, h, max_period)
+        if m == 0:
+            return y_end, h_end
+        k += len(strobe)
+        y, h = strobe[-1], h_end  # the state at the end of period k (dense output)
+        if k + m > first:
+            break
+        scale = np.abs(strobe[-(2 * max_period + 1) :]).max(axis=0) + run.solver.atol
         found, wait, (states, h) = _test(run, k, y, m, h, scale, first, settle)
         if found is not None:
             return found
-        y, k, next_test = states[-1], k + m, k + m + wait
-        strobe = np.concatenate([strobe, states])[-(2 * max_period + 1) :]
-    return y, h
+        y, k = states[-1], k + m
+        n = int(min(wait, first - k))
+        if n > 0:
+            y, h = run.advance(k, y, n, h)
+            k += n
+    return run.advance(k, y, first - k, h) if k < first else (y, h)
 
 
 def _test(
@@ -295,7 +319,7 @@ def _test(
     step = _newton_step(monodromy, states[-1] - y)
     distance = float(np.max(np.abs(step) / scale))
     if not multiplier < 1.0:
-        return None, 5 * CHUNK, (states, h_after)
+        return None, 5 * MIN_WAIT, (states, h_after)
     if distance > CANDIDATE:  # too far for the linear prediction: wait until it is near enough
         return None, _periods_until(distance, CANDIDATE, multiplier, m), (states, h_after)
     # the run's offset from the orbit, -step, carried to the window's start by the Jacobians
@@ -341,17 +365,6 @@ def _closes(a: np.ndarray, b: np.ndarray, scale: np.ndarray, settle: float) -> b
     return bool(np.max(np.abs(a - b) / scale) <= 10 * settle)
 
 
-def _repeats(strobe: np.ndarray, scale: np.ndarray, max_period: int) -> int:
-    """The smallest m whose last m strobe states repeat the m before them to CANDIDATE, or 0."""
-    periods = np.arange(1, min(max_period, len(strobe) // 2) + 1)
-    tolerance = CANDIDATE * scale
-    near = np.all(np.abs(strobe[-1 - periods] - strobe[-1]) <= tolerance, axis=1)  # the last state only
-    for m in periods[near]:
-        if np.all(np.abs(strobe[-m:] - strobe[-2 * m : -m]) <= tolerance):
-            return int(m)
-    return 0
-
-
 def _product(jacobians: np.ndarray) -> np.ndarray:
     """``jacobians[m-1] @ ... @ jacobians[0]``: the monodromy over the orbit's m periods."""
     monodromy = np.eye(jacobians.shape[1])
@@ -363,8 +376,8 @@ def _product(jacobians: np.ndarray) -> np.ndarray:
 def _periods_until(distance: float, target: float, multiplier: float, m: int) -> int:
     """Forcing periods until a distance shrinking by ``multiplier`` every m periods is below ``target``."""
     if not (np.isfinite(distance) and 0.0 < multiplier < 1.0) or distance <= target:
-        return CHUNK
-    return max(CHUNK, math.ceil(m * math.log(target / distance) / math.log(multiplier)))
+        return MIN_WAIT
+    return max(MIN_WAIT, math.ceil(m * math.log(target / distance) / math.log(multiplier)))
 
 
 def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) -> Window:

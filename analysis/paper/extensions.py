@@ -128,6 +128,18 @@ def _contact_figures(out: Path) -> list[Block]:
     ]
 
 
+def _settled_sentence(ok: pd.DataFrame) -> str:
+    """How many points stopped integrating on a settled periodic orbit (empty for a table without the column)."""
+    if "settled_at" not in ok:
+        return ""
+    settled = ok["settled_at"] > 0
+    median = f", at period {ok.loc[settled, 'settled_at'].median():.0f} at the median" if settled.any() else ""
+    return (
+        f" {settled.mean():.0%} of the points settled on a stable periodic orbit before their window{median}; "
+        "their window is computed from the orbit (`settled_at`; the methods page of the docs says how)."
+    )
+
+
 def chaos_map_blocks(out: Path) -> list[Block]:
     """The chaos map of the (f, alpha) plane, next to the paper's Fig. 5 line.
 
@@ -158,6 +170,7 @@ def chaos_map_blocks(out: Path) -> list[Block]:
                 f"measured periods from rest). Chaotic (lambda_1 above three standard errors): {chaotic.mean():.0%} of the plane; "
                 f"periodic: {periodic.mean():.0%}; the rest quasi-periodic or of long period. Along the paper's Fig. 5 line "
                 f"(f = 3.6 Hz) {np.mean(line['motion'] == 'chaotic') if len(line) else math.nan:.0%} of the alphas are chaotic."
+                + _settled_sentence(ok)
             ),
         )
     )

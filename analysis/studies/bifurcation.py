@@ -24,7 +24,7 @@ from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, 
 from ..engine.settle import check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
-from ..engine.tables import ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
+from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
 from .base import Context, Study, StudyResult, Writer
 from .plotting import label, marker_size, new_figure, robust_limits, save
 
@@ -35,6 +35,8 @@ SWEEP_SOLVER = Solver("dop853", 1e-7, 1e-9)
 #: to each state's amplitude, instead of integrating the rest (:mod:`analysis.engine.settle`):
 #: below the spread between rtol 1e-7 and 1e-8 in ``max |y_i|``, and 1e-5 1/s or less in lambda_1.
 SETTLE = 1e-6
+#: The column that says where a point's window came from (0: integrated; else the period it settled at).
+SETTLED_AT = "settled_at"
 
 
 def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
@@ -75,6 +77,12 @@ def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
         "motion": Column(
             "-", "period-<n>; chaotic (lambda1 above three standard errors); quasi-periodic or long period; or failed"
         ),
+        SETTLED_AT: Column(
+            "1",
+            "the forcing period after which the kept window was computed from the stable periodic orbit the run "
+            "had settled on (0: every period integrated)",
+            COUNT,
+        ),
     }
 
 
@@ -109,6 +117,7 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
     )
     frame = pd.DataFrame(window.samples, columns=list(model.state_names))
     frame.insert(0, STROBE_INDEX, np.arange(n - keep + 1, n + 1))
+    frame[SETTLED_AT] = window.orbit.start if window.orbit is not None else 0
     if lyapunov:
         frame["lambda1"] = window.log_r / (keep * model.forcing_period(params))
         frame["lambda1_stderr"] = batch_stderr(window.history[:, 0], window.history[:, 1:], 10)[0]
@@ -240,14 +249,15 @@ def split_bifurcation(frame: pd.DataFrame, param: str) -> tuple[pd.DataFrame, pd
     section : pandas.DataFrame
         ``param, value, strobe_index`` and the states.
     per_value : pandas.DataFrame
-        One row per value: lambda_1, the orbit's period, motion label, status.
+        One row per value: lambda_1, where the window came from (``settled_at``), the orbit's
+        period, motion label, status.
     """
-    extra = (param, STROBE_INDEX, "lambda1", "lambda1_stderr", "status", "message")
+    extra = (param, STROBE_INDEX, "lambda1", "lambda1_stderr", SETTLED_AT, "status", "message")
     states = [c for c in frame.columns if c not in extra]
     section = frame[[param, STROBE_INDEX, *states, "status", "message"]].rename(columns={param: "value"})
     section.insert(0, "param", param)
     section[STROBE_INDEX] = section[STROBE_INDEX].astype("Int64")
-    lam_cols = [c for c in ("lambda1", "lambda1_stderr") if c in frame]
+    lam_cols = [c for c in ("lambda1", "lambda1_stderr", SETTLED_AT) if c in frame]
     by_value = frame.groupby(param, sort=False, dropna=False)  # a NaN value is a (failed) row too
     per_value = by_value.agg({**{c: "first" for c in lam_cols}, "status": "first", "message": "first"})
     per_value = per_value.reset_index().rename(columns={param: "value"})

@@ -9,7 +9,9 @@ is the smallest n with y(k + n) = y(k) at the section for every kept k, to 1e-3 
 coordinate's range (:func:`analysis.engine.orbits.period_of`), or 0 ("none": quasi-periodic,
 chaotic or longer than half the window); the motion is then labelled as in
 :func:`analysis.engine.orbits.classify_motion` (chaotic only where lambda_1 exceeds three
-standard errors).
+standard errors). A point whose transient settles on a stable periodic orbit stops integrating
+there, and its window is computed from the orbit (``settle``, :mod:`analysis.engine.settle`);
+the column ``settled_at`` says after which period (0: every period integrated).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .bifurcation import SETTLE, SWEEP_SOLVER, bifurcation_columns, settle_argument, sweep_values
+from .bifurcation import SETTLE, SETTLED_AT, SWEEP_SOLVER, bifurcation_columns, settle_argument, sweep_values
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
@@ -53,7 +55,8 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     Returns
     -------
     dict
-        One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>.
+        One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>,
+        settled_at (the period after which the window came from a settled orbit; 0: integrated).
     """
     n, keep = int(protocol["periods"]), int(protocol["keep"])
     window = measure_window(
@@ -74,6 +77,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         "lambda1_stderr": [stderr],
         "orbit_period": [orbit],
         "motion": [classify_motion(orbit, lam, stderr)],
+        SETTLED_AT: [window.orbit.start if window.orbit is not None else 0],
     }
     for i, name in enumerate(model.coordinates):
         result[f"max_abs_{name}"] = [float(window.maxabs[i])]
@@ -96,7 +100,7 @@ def chaos_map_columns(model: Model, x: str) -> dict[str, Column]:
         By column name.
     """
     known = bifurcation_columns(model, x)
-    columns = {name: known[name] for name in ("lambda1", "lambda1_stderr", "motion")}
+    columns = {name: known[name] for name in ("lambda1", "lambda1_stderr", "motion", SETTLED_AT)}
     for c in model.coordinates:
         columns[f"max_abs_{c}"] = Column(
             model.unit(c), f"max |{c}| over the kept window (16 samples a forcing period)", INTEGRATED, f"max |{c}|"
@@ -329,14 +333,21 @@ def chaos_map_study(
     -------
     StudyResult
         Table ``chaos_map_<x>_<y>``: ``x``, ``y``, lambda1, lambda1_stderr, orbit_period (0:
-        none), motion, max_abs_<coordinate> for every coordinate, status, message.
+        none), motion, max_abs_<coordinate> for every coordinate, settled_at, status, message.
     """
     sweep = chaos_map(
         model, params, x, x_values, y, y_values, periods=periods, keep=keep, solver=solver, settle=settle, name=name
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     table = writer.run(sweep, executor=executor, progress=progress)
-    measured = ["lambda1", "lambda1_stderr", "orbit_period", "motion", *(f"max_abs_{c}" for c in model.coordinates)]
+    measured = [
+        "lambda1",
+        "lambda1_stderr",
+        "orbit_period",
+        "motion",
+        *(f"max_abs_{c}" for c in model.coordinates),
+        SETTLED_AT,
+    ]
     table = with_columns(table, [x, y, *measured])  # a sweep whose every point failed has only its rows
     writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x))
     writer.figure(

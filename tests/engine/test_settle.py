@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from analysis.engine.integrate import Grid, run_segment
 from analysis.engine.lyapunov import batch_stderr
 from analysis.engine.orbits import period_of
 from analysis.engine.settle import measure_window
@@ -70,13 +71,34 @@ def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, al
     assert np.isfinite(batch_stderr(settled.history[:, 0], settled.history[:, 1:], 10)[0])
 
 
-def test_chaotic_point_is_integrated_in_full(halfcar):
-    """At f = 3.693 Hz, alpha = 330.2 degrees the motion is chaotic: no orbit is taken."""
+def test_chaotic_point_is_integrated_as_without_settle(halfcar):
+    """At f = 3.693 Hz, alpha = 330.2 degrees the motion is chaotic: the strobe states never
+    repeat, no orbit is taken, and the run is the one without ``settle``, bit for bit."""
     p = halfcar.params({"f": 3.693, "alpha": math.radians(330.2)})
-    window = _window(halfcar, p, SETTLE)
+    window, plain = _window(halfcar, p, SETTLE), _window(halfcar, p, None)
     assert window.orbit is None
-    assert period_of(window.samples, max_period=32) == 0
-    assert window.log_r > 0
+    assert period_of(window.samples, max_period=32) == 0 and window.log_r > 0
+    assert np.array_equal(window.samples, plain.samples) and window.log_r == plain.log_r
+    assert np.array_equal(window.history, plain.history) and np.array_equal(window.maxabs, plain.maxabs)
+
+
+def test_repeat_ends_the_run_where_the_samples_repeat(models):
+    """run_segment(repeat=...): the linear oscillator's strobe states repeat once its transient
+    has decayed to 1e-3 (|mu| = exp(-c T / 2) per period); the run ends within a period of that
+    sample, and its steps up to there are those of the run without the check."""
+    model = models["duffing"]
+    p = model.params(LINEAR)
+    w, T = model.work(p), model.forcing_period(p)
+    y0 = np.zeros(2)
+    early = run_segment(model, w, 0.0, y0, 50 * T, SWEEP_SOLVER, period=T, samples=Grid(T, T, 50), repeat=(4, 1e-3))
+    plain = run_segment(model, w, 0.0, y0, 50 * T, SWEEP_SOLVER, period=T, samples=Grid(T, T, 50))
+    assert early.repeated == 1 and early.t < 50 * T
+    n = len(early.samples)
+    assert n * T <= early.t < (n + 1) * T
+    np.testing.assert_array_equal(early.samples, plain.samples[:n])
+    scale = np.abs(plain.samples[max(0, n - 9) : n]).max(axis=0) + SWEEP_SOLVER.atol
+    assert np.all(np.abs(plain.samples[n - 1] - plain.samples[n - 2]) <= 1e-3 * scale)
+    assert not np.all(np.abs(plain.samples[n - 2] - plain.samples[n - 3]) <= 1e-3 * scale)
 
 
 def test_no_settling_without_a_transient(models):

@@ -361,6 +361,34 @@ static inline void update_max(hc_run *run, const double *y)
         if (fabs(y[i]) > run->maxabs[i]) run->maxabs[i] = fabs(y[i]);
 }
 
+/* Whether rows [a, a + m) and [b, b + m) of the samples agree to tol * scale, state by state. */
+static int rows_agree(const hc_run *run, long a, long b, long m, const double *tol)
+{
+    for (long r = 0; r < m; ++r) {
+        const double *u = run->samples + (size_t)(a + r) * NS, *v = run->samples + (size_t)(b + r) * NS;
+        for (int i = 0; i < NS; ++i)
+            if (fabs(u[i] - v[i]) > tol[i]) return 0;
+    }
+    return 1;
+}
+
+/* The smallest period m <= repeat_max with the last m samples equal to the m before them (see
+ * hc_run.repeat_max), or 0. The last row is compared first, the whole block only if it agrees. */
+static int repeat_period(const hc_run *run)
+{
+    const long n = run->n_samples, span = 2L * run->repeat_max + 1;
+    const long mmax = run->repeat_max < n / 2 ? run->repeat_max : n / 2;
+    if (mmax < 1) return 0;
+    double tol[NS];
+    for (int i = 0; i < NS; ++i) tol[i] = 0.0;
+    for (long r = n > span ? n - span : 0; r < n; ++r)
+        for (int i = 0; i < NS; ++i) tol[i] = fmax(tol[i], fabs(run->samples[(size_t)r * NS + i]));
+    for (int i = 0; i < NS; ++i) tol[i] = run->repeat_tol * (tol[i] + run->atol);
+    for (long m = 1; m <= mmax; ++m)
+        if (rows_agree(run, n - 1, n - 1 - m, 1, tol) && rows_agree(run, n - m, n - 2 * m, m, tol)) return (int)m;
+    return 0;
+}
+
 /* Record the grid points in (t_old, t_new] from the interpolant (or y at t0 when it == NULL). */
 static void observe(hc_run *run, const interp_t *it, double t_new, const double *y_now)
 {
@@ -374,6 +402,7 @@ static void observe(hc_run *run, const interp_t *it, double t_new, const double 
         else
             interp_eval(it, ts, row, NS);
         run->n_samples++;
+        if (run->repeat_max > 0 && !run->repeated) run->repeated = repeat_period(run);
     }
     while (run->n_max_points < run->max_n && max_time(run) <= limit) {
         const double ts = max_time(run);
@@ -1326,6 +1355,7 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
         if (status != HC_OK) break;
         rejected_last = 0;
         st->h *= factor;
+        if (run->repeated) break;
     }
     run->h = st->h;
     run->t = st->t;
@@ -1404,6 +1434,7 @@ static int integrate_rk4(hc_run *run, const double *w, double t0, double *y, dou
             aug_rhs(&s, t, z, mode, k1);
             run->n_rhs++;
         }
+        if (run->repeated) break;
     }
     run->t = t;
     unpack(run, z, y);
