@@ -262,8 +262,8 @@ class Segment:
         With ``step_log``: one row per attempted step, ``(t, h, kind, switch)`` (``kind`` indexes
         :data:`STEP_KINDS`, ``switch`` the crossed surface or -1); None otherwise.
     repeated : int
-        With ``repeat``: the period m with which the samples repeated, the run then ended after
-        that step (``t`` before ``t_end``); 0 otherwise.
+        With ``repeat``: the period m with which the samples repeated; the run then ended at
+        the first accepted step end at or after that sample (``t`` at most ``t_end``). 0 otherwise.
     """
 
     t: float
@@ -328,10 +328,11 @@ def run_segment(
     step_log : int, optional
         Record up to this many attempted steps (diagnostics; see :data:`STEP_KINDS`).
     repeat : (int, float), optional
-        ``(max_period, tol)``: end the run after the step in which the samples first repeat
-        with a period m <= max_period (the last m equal the m before them to ``tol`` times each
-        state's largest ``|value|`` over the last ``2 max_period + 1`` samples, plus atol). The
-        steps up to there are those of a run without it.
+        ``(max_period, tol)``: end the run at the first accepted step end at or after the
+        sample with which the samples first repeat with a period m <= max_period (the last m
+        equal the m before them to ``tol`` times each state's largest ``|value|`` over the last
+        ``2 max_period + 1`` samples, plus atol). The steps up to there are those of a run
+        without it.
 
     Returns
     -------

@@ -33,18 +33,21 @@ repeat (chaotic, quasi-periodic) is integrated exactly as without ``settle``, st
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .integrate import Grid, Tangent, initial_state, run_segment
+from .integrate import Grid, IntegrationError, Tangent, initial_state, run_segment
 from .model import Model
 from .solver import Solver
 
 #: The fewest forcing periods between two tests for a settled orbit.
 MIN_WAIT = 20
+#: The longest period a run can settle on (``max_period``'s bound).
+MAX_PERIOD = 1000
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
@@ -60,20 +63,20 @@ class Orbit:
     Attributes
     ----------
     start : int
-        The forcing period at whose end the test passed (the orbit's phase: its states are
-        those at the ends of periods ``start + 1``, ``start + 2``, ...).
+        The forcing period at whose end the passing test started (the orbit's phase: its states
+        are those at the ends of periods ``start + 1``, ``start + 2``, ...).
     states : numpy.ndarray
         Its strobe states at the ends of periods ``start + 1 ... start + m``, shape ``(m, n_state)``.
     jacobians : numpy.ndarray
         The one-period Jacobians along it, ``(m, n_state, n_state)``: ``jacobians[j]`` maps a
         tangent vector over period ``start + j + 1``.
     maxabs : numpy.ndarray or None
-        ``max |y_i|`` over one traversal, on the window's grid of phases.
+        ``max |y_i|`` over each of its periods, ``(m, n_state)``, on the window's grid of phases.
     distance : float
         The run's predicted distance from the orbit at the window's start, relative to each
         state's largest value (at most ``settle``).
     multiplier : float
-        The largest modulus of its Floquet multipliers (below 1).
+        The largest modulus of its Floquet multipliers.
     """
 
     start: int
@@ -159,8 +162,8 @@ def measure_window(
     if not 1 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 1..periods ({periods})")
     check_settle(settle)
-    if max_period < 1:
-        raise ValueError(f"max_period={max_period} must be at least 1")
+    if not 1 <= max_period <= MAX_PERIOD:
+        raise ValueError(f"max_period={max_period} must be in 1..{MAX_PERIOD}")
     run = _Run(model, model.work(params), model.forcing_period(params), solver, max_per_period)
     y = initial_state(model, y0)
     first = periods - keep
@@ -174,9 +177,15 @@ def measure_window(
 
 
 def check_settle(settle: float | None) -> float | None:
-    """``settle`` itself, if it is None or in (0, 1); a ValueError naming it otherwise."""
-    if settle is not None and not (isinstance(settle, (int, float)) and 0.0 < settle < 1.0):
-        raise ValueError(f"settle={settle!r} must be a distance in (0, 1), or None to integrate every period")
+    """``settle`` itself, if it is None or in (0, CANDIDATE]; a ValueError naming it otherwise.
+
+    A larger distance would take a run for settled before the linear prediction holds.
+    """
+    number = isinstance(settle, numbers.Real) and not isinstance(settle, bool)
+    if settle is not None and not (number and 0.0 < settle <= CANDIDATE):
+        raise ValueError(
+            f"settle={settle!r} must be a distance in (0, {CANDIDATE:g}], or None to integrate every period"
+        )
     return settle
 
 
@@ -250,13 +259,18 @@ class _Run:
         return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None)
 
     def traverse(self, k: int, y: np.ndarray, m: int, h: float, *, finer: bool = False) -> tuple:
-        """m periods from the end of period k, with the one-period Jacobians: (states, jacobians, maxabs, h).
+        """m periods from the end of period k, with the one-period Jacobians.
 
-        At the run's tolerances, or at :data:`FINER` times them with ``finer``.
+        At the run's tolerances, or at :data:`FINER` times them with ``finer``; steps of at most
+        1/64 of a period (the error control sees the state only, and near an equilibrium its
+        steps would grow to a period, leaving the Jacobians unresolved). Returns (states,
+        jacobians, max ``|y_i|`` of each period (``(m, n_state)``, or None), h).
         """
         solver = self.finer if finer else self.solver
         T, n = self.period, self.model.n_state
-        states, jacobians, maxabs = np.empty((m, n)), np.empty((m, n, n)), np.zeros(n)
+        if solver.max_step is None or solver.max_step > T / 64:
+            solver = solver.replace(max_step=T / 64)
+        states, jacobians, maxabs = np.empty((m, n)), np.empty((m, n, n)), np.zeros((m, n))
         for j in range(m):
             tangent = Tangent(phi=np.eye(n), qr_t0=0.0, qr_dt=math.inf, history=np.zeros((1, n + 1)))
             seg = run_segment(
@@ -272,8 +286,7 @@ class _Run:
                 h=h,
             )
             y, h = seg.y, seg.h
-            states[j], jacobians[j] = y, tangent.phi
-            maxabs = np.maximum(maxabs, seg.maxabs)
+            states[j], jacobians[j], maxabs[j] = y, tangent.phi, seg.maxabs
         return states, jacobians, (maxabs if self.max_per_period > 0 else None), h
 
 
@@ -315,11 +328,11 @@ def _test(
     """
     states, jacobians, _, h_after = run.traverse(k, y, m, h)
     monodromy = _product(jacobians)
-    multiplier = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
+    multiplier = _largest_multiplier(monodromy)
+    if not multiplier < 1.0:  # unstable, or not finite: the run may still leave
+        return None, 5 * MIN_WAIT, (states, h_after)
     step = _newton_step(monodromy, states[-1] - y)
     distance = float(np.max(np.abs(step) / scale))
-    if not multiplier < 1.0:
-        return None, 5 * MIN_WAIT, (states, h_after)
     if distance > CANDIDATE:  # too far for the linear prediction: wait until it is near enough
         return None, _periods_until(distance, CANDIDATE, multiplier, m), (states, h_after)
     # the run's offset from the orbit, -step, carried to the window's start by the Jacobians
@@ -332,7 +345,15 @@ def _test(
     orbit = _refine(run, k, y + step, m, scale, settle)
     if orbit is None:
         return None, math.inf, (states, h_after)
-    return Orbit(k, *orbit, distance=predicted, multiplier=multiplier), 0, (states, h_after)
+    refined = _largest_multiplier(_product(orbit[1]))
+    return Orbit(k, *orbit, distance=predicted, multiplier=refined), 0, (states, h_after)
+
+
+def _largest_multiplier(monodromy: np.ndarray) -> float:
+    """The largest modulus of the monodromy's eigenvalues (inf when it is not finite)."""
+    if not np.all(np.isfinite(monodromy)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(monodromy))))
 
 
 def _newton_step(monodromy: np.ndarray, residual: np.ndarray) -> np.ndarray:
@@ -351,18 +372,21 @@ def _refine(
     steps. The orbit is returned at its minimal period (a divisor of m).
     """
     for _ in range(iterations):
-        states, jacobians, maxabs, _ = run.traverse(k, y, m, 0.0, finer=True)
-        step = _newton_step(_product(jacobians), states[-1] - y)
+        try:
+            states, jacobians, maxabs, _ = run.traverse(k, y, m, 0.0, finer=True)
+            step = _newton_step(_product(jacobians), states[-1] - y)
+        except (IntegrationError, np.linalg.LinAlgError):  # the run goes on integrating instead
+            return None
         if np.max(np.abs(step) / scale) <= settle:
-            d = next(d for d in range(1, m + 1) if m % d == 0 and _closes(states[d - 1], y, scale, settle))
-            return states[:d], jacobians[:d], maxabs
+            d = next((d for d in range(1, m) if m % d == 0 and _closes(states[d - 1], y, scale, settle)), m)
+            return states[:d], jacobians[:d], (maxabs[:d] if maxabs is not None else None)
         y = y + step
     return None
 
 
 def _closes(a: np.ndarray, b: np.ndarray, scale: np.ndarray, settle: float) -> bool:
     """Whether two states agree to a few ``settle`` of the scale (a period-d orbit within a period-m one)."""
-    return bool(np.max(np.abs(a - b) / scale) <= 10 * settle)
+    return bool(np.max(np.abs(a - b) / scale) <= min(10 * settle, CANDIDATE))
 
 
 def _product(jacobians: np.ndarray) -> np.ndarray:
@@ -386,8 +410,9 @@ def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) 
     phase = (first - orbit.start) % m  # the orbit's index of the window's first period
     index = (phase + np.arange(keep)) % m
     samples = orbit.states[index]
+    maxabs = orbit.maxabs[np.unique(index)].max(axis=0) if orbit.maxabs is not None else None
     if not lyapunov:
-        return Window(samples, orbit.maxabs, 0.0, None, orbit)
+        return Window(samples, maxabs, 0.0, None, orbit)
     v = np.zeros(run.model.n_state)
     v[0] = 1.0
     logs = np.empty(keep)
@@ -398,4 +423,4 @@ def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) 
         v /= norm
     times = (first + 1 + np.arange(keep)) * run.period
     history = np.column_stack([times, np.cumsum(logs)])
-    return Window(samples, orbit.maxabs, float(history[-1, 1]), history, orbit)
+    return Window(samples, maxabs, float(history[-1, 1]), history, orbit)

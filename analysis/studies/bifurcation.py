@@ -32,8 +32,8 @@ from .plotting import label, marker_size, new_figure, robust_limits, save
 #: ladder puts their statistics at the noise floor and periodic points within 1e-7.
 SWEEP_SOLVER = Solver("dop853", 1e-7, 1e-9)
 #: The sweeps take a stable periodic orbit the transient has settled on to this distance, relative
-#: to each state's amplitude, instead of integrating the rest (:mod:`analysis.engine.settle`):
-#: below the spread between rtol 1e-7 and 1e-8 in ``max |y_i|``, and 1e-5 1/s or less in lambda_1.
+#: to each state's largest value, instead of integrating the rest (:mod:`analysis.engine.settle`;
+#: the bench's ``bench_settle.csv`` measures what it changes).
 SETTLE = 1e-6
 #: The column that says where a point's window came from (0: integrated; else the period it settled at).
 SETTLED_AT = "settled_at"

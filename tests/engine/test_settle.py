@@ -46,28 +46,33 @@ def test_linear_oscillator_settles_on_its_closed_form_orbit(models):
 
 
 @pytest.mark.parametrize(
-    ("f", "alpha_deg", "periods"),
-    [(3.814, 183.4, 1), (5.802, 41.7, 2)],
-    ids=["period-1", "period-2"],
+    ("f", "alpha_deg", "periods", "total"),
+    [(3.814, 183.4, 1, 1440), (5.802, 41.7, 2, 1440), (5.802, 41.7, 2, 1441)],
+    ids=["period-1", "period-2", "period-2-other-phase"],
 )
-def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, alpha_deg, periods):
+def test_halfcar_window_from_the_orbit_matches_the_integrated_one(halfcar, f, alpha_deg, periods, total):
     """The protocol integrated in full against the window computed from the settled orbit: strobe
     states and amplitudes within the settling distance. lambda_1 against the protocol integrated
     at rtol 1e-10: the orbit's Jacobians are integrated at 1e-3 the sweep's tolerances, so it
     agrees with that reference to 2e-5 1/s, closer than the protocol at the sweep's own rtol 1e-7."""
     p = halfcar.params({"f": f, "alpha": math.radians(alpha_deg)})
-    full, settled = _window(halfcar, p, None), _window(halfcar, p, SETTLE)
+    full, settled = _window(halfcar, p, None, periods=total), _window(halfcar, p, SETTLE, periods=total)
     assert full.orbit is None and settled.orbit is not None
     assert settled.orbit.periods == periods == period_of(full.samples, max_period=32)
     assert settled.orbit.distance <= SETTLE and settled.orbit.multiplier < 1
     scale = np.abs(full.samples).max(axis=0)
     assert np.all(np.abs(settled.samples - full.samples) <= 5 * SETTLE * scale)
     assert np.all(np.abs(settled.maxabs - full.maxabs) <= 5 * SETTLE * full.maxabs)
-    reference = measure_window(halfcar, p, Solver("dop853", 1e-10, 1e-12), periods=1440, keep=250)
-    rate = 1 / (250 * halfcar.forcing_period(p))
+    reference = measure_window(halfcar, p, Solver("dop853", 1e-10, 1e-12), periods=total, keep=250)
+    T = halfcar.forcing_period(p)
+    rate = 1 / (250 * T)
     assert settled.log_r * rate == pytest.approx(reference.log_r * rate, abs=2e-5)
     assert abs(settled.log_r - reference.log_r) <= abs(full.log_r - reference.log_r)
     assert settled.history.shape == full.history.shape
+    # the integrator re-normalises at the first step end after each period end
+    assert np.all(
+        (settled.history[:, 0] <= full.history[:, 0] + 1e-9) & (full.history[:, 0] < settled.history[:, 0] + 0.05 * T)
+    )
     assert np.isfinite(batch_stderr(settled.history[:, 0], settled.history[:, 1:], 10)[0])
 
 
@@ -101,6 +106,18 @@ def test_repeat_ends_the_run_where_the_samples_repeat(models):
     assert not np.all(np.abs(plain.samples[n - 2] - plain.samples[n - 3]) <= 1e-3 * scale)
 
 
+def test_window_shorter_than_the_orbit(halfcar):
+    """keep = 1 on a period-2 orbit: the window's samples and amplitudes are those of its one period."""
+    p = halfcar.params({"f": 5.802, "alpha": math.radians(41.7)})
+    for total in (1440, 1441):
+        full = _window(halfcar, p, None, periods=total, keep=1)
+        settled = _window(halfcar, p, SETTLE, periods=total, keep=1)
+        assert settled.orbit is not None and settled.orbit.periods == 2
+        scale = np.abs(settled.orbit.states).max(axis=0)
+        assert np.all(np.abs(settled.samples - full.samples) <= 5 * SETTLE * scale)
+        assert np.all(np.abs(settled.maxabs - full.maxabs) <= 5 * SETTLE * full.maxabs)
+
+
 def test_no_settling_without_a_transient(models):
     """keep == periods leaves no transient to cut short."""
     model = models["duffing"]
@@ -108,7 +125,7 @@ def test_no_settling_without_a_transient(models):
     assert window.orbit is None and window.samples.shape == (40, 2)
 
 
-@pytest.mark.parametrize("settle", [0.0, -1e-6, 1.0, "1e-6"])
+@pytest.mark.parametrize("settle", [0.0, -1e-6, 2e-3, 1.0, "1e-6", True])
 def test_bad_settle_is_named(models, settle):
     model = models["duffing"]
     with pytest.raises(ValueError, match="settle="):
@@ -123,5 +140,8 @@ def test_bad_window_is_named(models):
     model = models["duffing"]
     with pytest.raises(ValueError, match="keep=50"):
         _window(model, model.params(LINEAR), SETTLE, periods=40, keep=50)
-    with pytest.raises(ValueError, match="max_period=0"):
-        measure_window(model, model.params(LINEAR), SWEEP_SOLVER, periods=40, keep=10, settle=SETTLE, max_period=0)
+    for max_period in (0, 10**6):
+        with pytest.raises(ValueError, match=f"max_period={max_period}"):
+            measure_window(
+                model, model.params(LINEAR), SWEEP_SOLVER, periods=40, keep=10, settle=SETTLE, max_period=max_period
+            )

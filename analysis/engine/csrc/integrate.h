@@ -57,12 +57,13 @@ typedef struct {
     long sample_n;
     double *samples;       /* sample_n x NSTATE, row-major, allocated by the caller */
     long n_samples;        /* in/out: rows written so far (a continued run appends) */
-    int repeat_max;        /* > 0: end the run after the step in which the samples first repeat with a
-                              period m <= repeat_max: the last m rows equal the m before them to
-                              repeat_tol times (each state's largest |value| over the last
-                              2 repeat_max + 1 rows, plus atol); 0 = never */
+    int repeat_max;        /* > 0: end the run at the first accepted step end at or after the sample
+                              with which the samples first repeat with a period m <= repeat_max:
+                              the last m rows equal the m before them to repeat_tol times (each
+                              state's largest |value| over the last 2 repeat_max + 1 rows, plus
+                              atol); 0 = never */
     double repeat_tol;
-    int repeated;          /* out: that period m (the run ended early, at t < t_end), or 0 */
+    int repeated;          /* out: that period m (the run ended there, at t <= t_end), or 0 */
 
     /* --- running max |y_j| over the grid t_i = max_t0 + i max_dt, i < max_n ------ */
     double max_t0, max_dt;
