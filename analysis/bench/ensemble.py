@@ -4,8 +4,11 @@
 strobe states of each kept, no Lyapunov exponent, at the sweep studies' tolerance
 (:data:`analysis.studies.bifurcation.SWEEP_SOLVER`, rtol 1e-7, atol 1e-9) for every tool. Ours runs
 through the sweep engine (:func:`analysis.studies.bifurcation.bifurcation` with
-``lyapunov=False``, :func:`analysis.engine.sweeps.run` on a 2-process pool); the peers as
-:mod:`analysis.bench.peers` says. The process pools ``fork`` (Linux's default: a worker inherits
+``lyapunov=False``, :func:`analysis.engine.sweeps.run` on a 2-process pool) integrating every
+period like the peers (``settle=None``), then once more with the sweeps' default of taking a
+settled periodic orbit (:data:`~analysis.studies.bifurcation.SETTLE`), a second row of ours
+that the peers' speedups are not measured against; the peers as :mod:`analysis.bench.peers`
+says. The process pools ``fork`` (Linux's default: a worker inherits
 the compiled code) as long as JAX is not imported, so the bench runs them before it sets up
 diffrax (:func:`analysis.bench.peers.pool_context`). Each wall time includes starting the
 workers and, for the JIT peers, compiling what the workers do not inherit (also apart as
@@ -36,7 +39,7 @@ import pandas as pd
 from ..engine.model import Model
 from ..engine.orbits import period_of
 from ..engine.sweeps import linspace, run
-from ..studies.bifurcation import SWEEP_SOLVER, bifurcation
+from ..studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from .peers import EnsembleWork, Peer, pool_context
 from .work import LONG_PERIODS
 
@@ -97,7 +100,7 @@ def timed(fn: Callable[[], Any]) -> tuple[Any, float, float]:
     return result, time.perf_counter() - start, _cpu_seconds() - cpu
 
 
-def our_ensemble(model: Model, work: EnsembleWork) -> tuple[np.ndarray, float, str]:
+def our_ensemble(model: Model, work: EnsembleWork, settle: float | None = None) -> tuple[np.ndarray, float, str]:
     """Ours through the sweep engine on a ``work.workers``-process pool: strobe states [alpha, k, state].
 
     Parameters
@@ -107,6 +110,8 @@ def our_ensemble(model: Model, work: EnsembleWork) -> tuple[np.ndarray, float, s
     work
         The ensemble: alphas [rad], periods, strobe states kept and workers (its ``rtol`` and
         ``atol`` are those of :data:`~analysis.studies.bifurcation.SWEEP_SOLVER`, which this uses).
+    settle
+        The sweep's ``settle`` (None: every period integrated, the peers' work).
 
     Returns
     -------
@@ -122,7 +127,15 @@ def our_ensemble(model: Model, work: EnsembleWork) -> tuple[np.ndarray, float, s
         Naming the first alpha whose point failed, with its message.
     """
     sweep = bifurcation(
-        model, None, "alpha", work.alphas, periods=work.periods, keep=work.keep, lyapunov=False, solver=SWEEP_SOLVER
+        model,
+        None,
+        "alpha",
+        work.alphas,
+        periods=work.periods,
+        keep=work.keep,
+        lyapunov=False,
+        solver=SWEEP_SOLVER,
+        settle=settle,
     )
     context, start_method = pool_context()
     with tempfile.TemporaryDirectory() as workdir:
@@ -197,6 +210,9 @@ class EnsembleBench:
         (self.ours, _, how), wall, cpu = timed(partial(our_ensemble, model, work))
         self.our_wall = wall
         self._add("ours", "DOP853 (events)", wall, 0.0, cpu, how, self.ours)
+        log("  (e) ours, settled orbits taken")
+        (states, _, how), wall, cpu = timed(partial(our_ensemble, model, work, SETTLE))
+        self._add("ours", f"DOP853 (events), settled orbits taken (settle={SETTLE:g})", wall, 0.0, cpu, how, states)
 
     def _add(
         self, tool: str, method: str, wall: float, compile_s: float, cpu: float, how: str, states: np.ndarray

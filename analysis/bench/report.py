@@ -322,6 +322,8 @@ def _ensemble_lines(ensemble: pd.DataFrame) -> list[str]:
         )
     lines += [
         "",
+        "Speedups are against the first row of ours, which integrates every period as the peers do; the",
+        "second row of ours takes settled periodic orbits (`--settle`, the sweeps' default).",
         "Agreement: the last strobe state within 1e-3 of each coordinate's largest value (the resolution",
         "of the period detection) at the alphas where our section is period-1.",
         "Over the whole kept window the difference is larger: periodic orbits attract slowly, and each",

@@ -48,6 +48,7 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     assert cost["max_rel_difference"].max() < 1e-12
     ensemble = pd.read_csv(tmp_path / "bench_ensemble.csv")
     assert ensemble["tool"].iloc[0] == "ours" and (ensemble["wall_s"] > 0).all()
+    assert list(ensemble["tool"][:2]) == ["ours", "ours"] and "settled" in ensemble["method"].iloc[1]
     assert (ensemble["alphas"] == 5).all() and (ensemble["periods"] == 20).all()
     throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
     assert {w[:2] for w in throughput["work"]} == {"f:", "g:", "h:"}
