@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from .integrate import Grid, IntegrationError, Tangent, initial_state, run_segment
+from .lyapunov import batch_stderr
 from .model import Model
 from .solver import Solver
 
@@ -116,6 +117,31 @@ class Window:
     history: np.ndarray | None
     orbit: Orbit | None
 
+    def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
+        """lambda_1 over the window and its batch-means standard error [1/s].
+
+        Parameters
+        ----------
+        period : float
+            The forcing period [s].
+        n_blocks : int
+            Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`).
+
+        Returns
+        -------
+        tuple of float
+            ``(lambda1, stderr)``.
+
+        Raises
+        ------
+        ValueError
+            When the window carried no tangent vector.
+        """
+        if self.history is None:
+            raise ValueError("the window carried no tangent vector (lyapunov=False): no lambda_1")
+        stderr = batch_stderr(self.history[:, 0], self.history[:, 1:], n_blocks)[0]
+        return self.log_r / (len(self.samples) * period), float(stderr)
+
 
 def measure_window(
     model: Model,
@@ -168,18 +194,34 @@ def measure_window(
     y = initial_state(model, y0)
     first = periods - keep
     if settle is None:
-        state = run.advance(0, y, first, 0.0) if first > 0 else (y, 0.0)
-        return run.window(first, *state, keep, lyapunov)
+        y, h = run.advance(0, y, first, 0.0) if first > 0 else (y, 0.0)
+        return run.window(first, y, h, keep, lyapunov)
     found = _transient(run, y, first, settle, max_period)
     if isinstance(found, Orbit):
         return _from_orbit(run, found, first, keep, lyapunov)
-    return run.window(first, *found, keep, lyapunov)
+    y, h = found
+    return run.window(first, y, h, keep, lyapunov)
 
 
 def check_settle(settle: float | None) -> float | None:
     """``settle`` itself, if it is None or in (0, CANDIDATE]; a ValueError naming it otherwise.
 
     A larger distance would take a run for settled before the linear prediction holds.
+
+    Parameters
+    ----------
+    settle : float or None
+        The settling distance, relative to each state's largest value.
+
+    Returns
+    -------
+    float or None
+        ``settle``.
+
+    Raises
+    ------
+    ValueError
+        Naming ``settle`` and what is allowed.
     """
     number = isinstance(settle, numbers.Real) and not isinstance(settle, bool)
     if settle is not None and not (number and 0.0 < settle <= CANDIDATE):

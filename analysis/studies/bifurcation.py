@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.lyapunov import batch_stderr
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
 from ..engine.settle import check_settle, measure_window
@@ -119,8 +118,7 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
     frame.insert(0, STROBE_INDEX, np.arange(n - keep + 1, n + 1))
     frame[SETTLED_AT] = window.orbit.start if window.orbit is not None else 0
     if lyapunov:
-        frame["lambda1"] = window.log_r / (keep * model.forcing_period(params))
-        frame["lambda1_stderr"] = batch_stderr(window.history[:, 0], window.history[:, 1:], 10)[0]
+        frame["lambda1"], frame["lambda1_stderr"] = window.lambda1(model.forcing_period(params))
     return frame
 
 
@@ -550,7 +548,13 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def settle_argument(p: argparse.ArgumentParser) -> None:
-    """``--settle``: the sweeps' distance for taking a settled periodic orbit (0: integrate every period)."""
+    """``--settle``: the sweeps' distance for taking a settled periodic orbit (0: integrate every period).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The study's parser.
+    """
     p.add_argument(
         "--settle",
         type=float,

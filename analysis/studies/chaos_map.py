@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.lyapunov import batch_stderr
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of
 from ..engine.settle import check_settle, measure_window
@@ -69,8 +68,8 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         settle=protocol.get("settle"),
         max_period=MAX_PERIOD,
     )
-    lam = window.log_r / (keep * model.forcing_period(params))
-    stderr = float(batch_stderr(window.history[:, 0], window.history[:, 1:], 10)[0])
+    lam, stderr = window.lambda1(model.forcing_period(params))
+    assert window.maxabs is not None  # max_per_period > 0
     orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2))
     result: dict[str, Any] = {
         "lambda1": [lam],
