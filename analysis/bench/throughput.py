@@ -26,6 +26,7 @@ import pandas as pd
 
 from ..engine.integrate import poincare, run_segment
 from ..engine.model import Model, load_model
+from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, run
 from ..engine.workers import process_pool
 from ..studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
@@ -104,7 +105,9 @@ def bench_overhead(n_points: int = 4000) -> list[dict[str, Any]]:
     ]
 
 
-def _map_sweep(model: Model, n_f: int, n_alpha: int, settle: float | None = SETTLE) -> Sweep:
+def _map_sweep(
+    model: Model, n_f: int, n_alpha: int, settle: float | None = SETTLE, solver: Solver = SWEEP_SOLVER
+) -> Sweep:
     return chaos_map(
         model,
         None,
@@ -112,7 +115,7 @@ def _map_sweep(model: Model, n_f: int, n_alpha: int, settle: float | None = SETT
         linspace(2.0, 6.0, n_f),
         "alpha",
         linspace(0.0, math.radians(357.5), n_alpha),
-        solver=SWEEP_SOLVER,
+        solver=solver,
         settle=settle,
     )
 
@@ -238,17 +241,7 @@ def settle_accuracy(n_f: int = 6, n_alpha: int = 8) -> pd.DataFrame:
     model = load_model("halfcar")
     settled = _timed_sweep(_map_sweep(model, n_f, n_alpha), 2)[1]
     full = _timed_sweep(_map_sweep(model, n_f, n_alpha, settle=None), 2)[1]
-    sweep = chaos_map(
-        model,
-        None,
-        "f",
-        linspace(2.0, 6.0, n_f),
-        "alpha",
-        linspace(0.0, math.radians(357.5), n_alpha),
-        solver=REFERENCE_SOLVER,
-        settle=None,
-    )
-    reference = _timed_sweep(sweep, 2)[1]
+    reference = _timed_sweep(_map_sweep(model, n_f, n_alpha, settle=None, solver=REFERENCE_SOLVER), 2)[1]
     period = settled["orbit_period"]
     same = (period > 0) & (period == full["orbit_period"]) & (period == reference["orbit_period"])
     rows = []
