@@ -328,11 +328,10 @@ def run_segment(
     step_log : int, optional
         Record up to this many attempted steps (diagnostics; see :data:`STEP_KINDS`).
     repeat : (int, float), optional
-        ``(max_period, tol)``: end the run at the first accepted step end at or after the
-        sample with which the samples first repeat with a period m <= max_period (the last m
-        equal the m before them to ``tol`` times each state's largest ``|value|`` over the last
-        ``2 max_period + 1`` samples, plus atol). The steps up to there are those of a run
-        without it.
+        ``(max_period, tol)``: end at the first accepted step end from the sample at which the
+        samples first repeat with a period m <= max_period: the last m equal the m before them
+        to ``tol`` times each state's largest ``|value|`` over the last ``2 max_period + 1``
+        samples, plus atol. Up to there the steps are those of a run without it.
 
     Returns
     -------
@@ -344,10 +343,7 @@ def run_segment(
     IntegrationError
         Naming the time and the state, with what was sampled before the failure.
     """
-    if not (np.isfinite(t0) and np.isfinite(t_end)):
-        raise ValueError(f"t0={t0!r} and t_end={t_end!r} must be finite")
-    if not t_end > t0:
-        raise ValueError(f"t_end={t_end!r} must be greater than t0={t0!r}")
+    _check_interval(t0, t_end)
     ffi, lib = model.ffi, model.lib
     y = np.array(model.state(y0, "y0"), dtype=np.float64)
     run = _new_run(ffi, solver, period, t_end - t0, h)
@@ -355,18 +351,42 @@ def run_segment(
     sample_array, maxabs = _attach_outputs(model, run, samples, maxgrid, keep)
     if tangent is not None:
         _attach_tangent(ffi, run, tangent, keep)
-    log_array = np.zeros((max(0, int(step_log)), 4), dtype=np.float64)
-    if step_log > 0:
-        keep.append(ffi.from_buffer("double[]", log_array))
-        run.step_log, run.step_log_cap = keep[-1], int(step_log)
+    log_array = _attach_step_log(ffi, run, step_log, keep)
     if repeat is not None:
         run.repeat_max, run.repeat_tol = int(repeat[0]), float(repeat[1])
     buf_y = ffi.from_buffer("double[]", y)
     status = lib.hc_integrate(run, ffi.from_buffer("double[]", w), float(t0), buf_y, float(t_end))
     if tangent is not None:
-        tangent.trace_integral = run.trace_integral
-        tangent.n_history = run.n_history
-    segment = Segment(
+        tangent.trace_integral, tangent.n_history = run.trace_integral, run.n_history
+    segment = _segment(run, y, sample_array, maxabs, log_array)
+    if status != 0:
+        raise _failure(model, status, run, segment, solver, period)
+    return segment
+
+
+def _check_interval(t0: float, t_end: float) -> None:
+    """Refuse a run whose ends are not finite or whose end is not after its start."""
+    if not (np.isfinite(t0) and np.isfinite(t_end)):
+        raise ValueError(f"t0={t0!r} and t_end={t_end!r} must be finite")
+    if not t_end > t0:
+        raise ValueError(f"t_end={t_end!r} must be greater than t0={t0!r}")
+
+
+def _attach_step_log(ffi: Any, run: Any, step_log: int, keep: list[Any]) -> np.ndarray | None:
+    """The array the run logs up to ``step_log`` attempted steps into (None: no log)."""
+    if step_log <= 0:
+        return None
+    log_array = np.zeros((int(step_log), 4), dtype=np.float64)
+    keep.append(ffi.from_buffer("double[]", log_array))
+    run.step_log, run.step_log_cap = keep[-1], int(step_log)
+    return log_array
+
+
+def _segment(
+    run: Any, y: np.ndarray, sample_array: np.ndarray, maxabs: np.ndarray, log_array: np.ndarray | None
+) -> Segment:
+    """The :class:`Segment` of a finished run: its end, the filled part of its outputs, its counters."""
+    return Segment(
         t=run.t,
         y=y,
         h=run.h,
@@ -377,12 +397,9 @@ def run_segment(
         n_rhs=run.n_rhs,
         n_events=run.n_events,
         n_jumps=run.n_jumps,
-        steps=log_array[: run.n_step_log] if step_log > 0 else None,
+        steps=log_array[: run.n_step_log] if log_array is not None else None,
         repeated=run.repeated,
     )
-    if status != 0:
-        raise _failure(model, status, run, segment, solver, period)
-    return segment
 
 
 def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float) -> Any:
