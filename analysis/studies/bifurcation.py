@@ -424,6 +424,22 @@ def _insert_degrees(table: pd.DataFrame) -> None:
     table.insert(list(table.columns).index("value") + 1, "value_deg", np.degrees(table["value"].to_numpy(float)))
 
 
+def _write_tables(
+    writer: Writer, model: Model, sweep: Sweep, frame: pd.DataFrame, param: str, *, lyapunov: bool, degrees: bool
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Split a bifurcation sweep's rows into its section and per-value tables, and write both."""
+    lam = ["lambda1", "lambda1_stderr"] if lyapunov else []
+    frame = with_columns(frame, [param, STROBE_INDEX, *model.state_names, *lam])
+    section, per_value = split_bifurcation(frame, param)
+    if degrees:
+        for table in (section, per_value):
+            _insert_degrees(table)
+    columns = bifurcation_columns(model, param)
+    writer.table(sweep.name, section, sweep.protocol, columns=columns)
+    writer.table(f"lyapunov_{sweep.name.removeprefix('bifurcation_')}", per_value, sweep.protocol, columns=columns)
+    return section, per_value
+
+
 def bifurcation_study(
     model: Model,
     params: Mapping[str, float] | None,
@@ -488,30 +504,15 @@ def bifurcation_study(
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     frame = writer.run(sweep, executor=executor, progress=progress)
-    lam = ["lambda1", "lambda1_stderr"] if lyapunov else []
-    frame = with_columns(frame, [param, STROBE_INDEX, *model.state_names, *lam])
     short = short_protocol(model, sweep.base, param, values, periods=periods, keep=keep)
     if short:
         writer.warn(short)
-    section, per_value = split_bifurcation(frame, param)
-    if degrees:
-        for table in (section, per_value):
-            _insert_degrees(table)
-    columns = bifurcation_columns(model, param)
-    writer.table(sweep.name, section, sweep.protocol, columns=columns)
-    writer.table(f"lyapunov_{sweep.name.removeprefix('bifurcation_')}", per_value, sweep.protocol, columns=columns)
+    section, per_value = _write_tables(writer, model, sweep, frame, param, lyapunov=lyapunov, degrees=degrees)
     chosen = model.select(coordinates) if coordinates else (model.section_coordinate,)
+    path = writer.out / (figure_stem or sweep.name)
     writer.figure(
         bifurcation_figure(
-            model,
-            section,
-            per_value,
-            writer.out / (figure_stem or sweep.name),
-            param=param,
-            coordinates=chosen,
-            degrees=degrees,
-            xlim=xlim,
-            title=title,
+            model, section, per_value, path, param=param, coordinates=chosen, degrees=degrees, xlim=xlim, title=title
         )
     )
     return writer.result(section=section, per_value=per_value)

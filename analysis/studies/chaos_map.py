@@ -349,17 +349,10 @@ def chaos_map_study(
     ]
     table = with_columns(table, [x, y, *measured])  # a sweep whose every point failed has only its rows
     writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x))
+    path = writer.out / (figure_stem or sweep.name)
     writer.figure(
         chaos_map_figure(
-            model,
-            table,
-            writer.out / (figure_stem or sweep.name),
-            x=x,
-            y=y,
-            x_degrees=x_degrees,
-            y_degrees=y_degrees,
-            marks=marks,
-            title=title,
+            model, table, path, x=x, y=y, x_degrees=x_degrees, y_degrees=y_degrees, marks=marks, title=title
         )
     )
     counts = table["motion"].value_counts().to_dict() if "motion" in table else {}

@@ -262,6 +262,26 @@ def branch_label(name: str, periods: int) -> str:
     return f"period {periods}, branch {number} ({direction} from its seed)"
 
 
+def _search_protocol(
+    seeds: Sequence[tuple[float, np.ndarray]],
+    branches: Sequence[tuple[str, Branch]],
+    *,
+    seed_spacing: float,
+    max_points: int,
+    doubled: bool,
+) -> dict[str, Any]:
+    """How the branches were searched for and followed, and why each ended (for the table's sidecar)."""
+    return {
+        "shooting": SHOOTING.as_dict(),
+        "newton_tol": 1e-9,
+        "period_doubled_branches": doubled,
+        "seed_spacing": seed_spacing,
+        "max_points": max_points,
+        "seeds": [v for v, _ in seeds],
+        "end_reasons": {label_: b.end_reason for label_, b in branches},
+    }
+
+
 def continuation_study(
     model: Model,
     params: Mapping[str, float] | None,
@@ -326,13 +346,7 @@ def continuation_study(
         "param": param,
         "start": start,
         "stop": stop,
-        "shooting": SHOOTING.as_dict(),
-        "newton_tol": 1e-9,
-        "period_doubled_branches": period_doubled,
-        "seed_spacing": seed_spacing,
-        "max_points": max_points,
-        "seeds": [v for v, _ in seeds],
-        "end_reasons": {label_: b.end_reason for label_, b in branches},
+        **_search_protocol(seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled),
     }
     columns = continuation_columns(model, param)
     writer.table(stem, table, protocol, columns=columns)
