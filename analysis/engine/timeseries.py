@@ -399,28 +399,24 @@ def correlation_dimension(
     radii = np.geomspace(size * 1e-4, size, n_radii)
     c = correlation_sum(points, radii, theiler=theiler, n_reference=n_reference, seed=seed)
     n_ref = n if n_reference is None else min(n, n_reference)
+    usable = (c * n_ref * n >= min_pairs) & (c <= c_max) & (c > 0)
+    d2, error, region, slopes = _fit_scaling_region(radii, c, usable, fit_range, window)
+    return CorrelationDimension(d2, error, region, radii, c, slopes, dim, delay, theiler, n, n_ref)
+
+
+def _fit_scaling_region(
+    radii: np.ndarray, c: np.ndarray, usable: np.ndarray, fit_range: tuple[float, float] | None, window: int
+) -> tuple[float, float, tuple[float, float], np.ndarray]:
+    """The slope of log C(r) over the scaling region, its error, the region's radii, and the local slopes."""
     logs_r = np.log(radii)
     with np.errstate(divide="ignore", invalid="ignore"):
         logs_c = np.log(c)
         slopes = np.gradient(logs_c, logs_r)
-    usable = (c * n_ref * n >= min_pairs) & (c <= c_max) & (c > 0)
     idx = _scaling_region(radii, c, slopes, usable, fit_range, window)
     coef, cov = np.polyfit(logs_r[idx], logs_c[idx], 1, cov=True)
     fit_error = float(math.sqrt(cov[0, 0]))
     spread = float(np.ptp(slopes[idx])) / 2
-    return CorrelationDimension(
-        float(coef[0]),
-        max(fit_error, spread),
-        (float(radii[idx[0]]), float(radii[idx[-1]])),
-        radii,
-        c,
-        slopes,
-        dim,
-        delay,
-        theiler,
-        n,
-        n_ref,
-    )
+    return float(coef[0]), max(fit_error, spread), (float(radii[idx[0]]), float(radii[idx[-1]])), slopes
 
 
 # ----------------------------------------------------------------- Wolf et al.
