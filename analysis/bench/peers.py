@@ -551,43 +551,46 @@ def diffrax_peer(model_name: str, alpha: float, rtols: Sequence[float], long: tu
 
         start = time.perf_counter()
         compiled = jax.jit(end_state).lower(10.0, 1e-8, 1e-10, alpha).compile()
-        rows.append(
-            setup_row(
-                "diffrax",
-                f"jax.jit {name}",
-                f"{model_name} (SymPy + printing {t_print:.1f} s)",
-                time.perf_counter() - start,
-            )
-        )
+        setting = f"{model_name} (SymPy + printing {t_print:.1f} s)"
+        rows.append(setup_row("diffrax", f"jax.jit {name}", setting, time.perf_counter() - start))
 
         def run(rtol: float, t_end: float, compiled: Any = compiled) -> tuple[np.ndarray, float]:
             return np.asarray(compiled(float(t_end), rtol, rtol * ATOL_PER_RTOL, alpha)), math.nan
 
         methods.append(Method("diffrax", name, run, tuple(rtols), long))
 
-    def ensemble_runner(name: str) -> EnsembleRunner:
-        solver = solvers[name]
-
-        def ensemble(work: EnsembleWork) -> tuple[np.ndarray, float, str]:
-            n_dev = min(work.workers, jax.local_device_count())
-            ts = jnp.asarray(work.strobe_times)
-            t1 = work.periods * work.period
-
-            def strobe(a: Any) -> Any:
-                return solve(solver, t1, work.rtol, work.atol, a, diffrax.SaveAt(ts=ts)).ys
-
-            alphas = np.asarray(work.alphas, dtype=np.float64)
-            per_device = -(-len(alphas) // n_dev)
-            padded = np.concatenate([alphas, np.full(per_device * n_dev - len(alphas), alphas[-1])])
-            start = time.perf_counter()
-            compiled = jax.pmap(jax.vmap(strobe)).lower(padded.reshape(n_dev, per_device)).compile()
-            compile_s = time.perf_counter() - start
-            states = np.asarray(compiled(padded.reshape(n_dev, per_device)))
-            states = states.reshape(n_dev * per_device, *states.shape[2:])[: len(alphas)]
-            what = f"pmap over {n_dev} XLA host devices of vmap over {per_device} alphas"
-            return states, compile_s, what
-
-        return ensemble
-
-    ensembles = [(name, ensemble_runner(name)) for name in DIFFRAX_ENSEMBLE_METHODS]
+    ensembles = [(name, _diffrax_ensemble(solve, solvers[name])) for name in DIFFRAX_ENSEMBLE_METHODS]
     return Peer("diffrax", methods, rows, ensembles)
+
+
+def _diffrax_ensemble(solve: Callable[..., Any], solver: Any) -> EnsembleRunner:
+    """The ensemble with one diffrax method: a ``pmap`` over the host devices of a ``vmap`` over alphas.
+
+    ``solve(solver, t1, rtol, atol, alpha, saveat)`` is :func:`diffrax_peer`'s call of
+    ``diffrax.diffeqsolve``; the ensemble is compiled inside the run (its compilation time is
+    reported).
+    """
+    jax = import_jax()
+    import diffrax
+    import jax.numpy as jnp
+
+    def ensemble(work: EnsembleWork) -> tuple[np.ndarray, float, str]:
+        n_dev = min(work.workers, jax.local_device_count())
+        ts = jnp.asarray(work.strobe_times)
+        t1 = work.periods * work.period
+
+        def strobe(a: Any) -> Any:
+            return solve(solver, t1, work.rtol, work.atol, a, diffrax.SaveAt(ts=ts)).ys
+
+        alphas = np.asarray(work.alphas, dtype=np.float64)
+        per_device = -(-len(alphas) // n_dev)
+        padded = np.concatenate([alphas, np.full(per_device * n_dev - len(alphas), alphas[-1])])
+        start = time.perf_counter()
+        compiled = jax.pmap(jax.vmap(strobe)).lower(padded.reshape(n_dev, per_device)).compile()
+        compile_s = time.perf_counter() - start
+        states = np.asarray(compiled(padded.reshape(n_dev, per_device)))
+        states = states.reshape(n_dev * per_device, *states.shape[2:])[: len(alphas)]
+        what = f"pmap over {n_dev} XLA host devices of vmap over {per_device} alphas"
+        return states, compile_s, what
+
+    return ensemble
