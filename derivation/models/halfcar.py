@@ -17,6 +17,7 @@ does not state g: 9.81 m/s^2 is our choice.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import sympy as sp
 
@@ -34,6 +35,57 @@ TABLE1_EXPONENTS = {
     "n_f1": sp.Rational(5, 4),
     "n_r1": sp.Rational(5, 4),
 }
+
+
+def _table1_parameters(spec: ModelSpec) -> SimpleNamespace:
+    """Declare the half-car's parameters (Table 1, the dampers of Section 3, the road); their symbols by name."""
+    P = spec.parameter
+    P("m_b", 1180.0, "kg", "vehicle body mass", kind="mass")
+    P("J", 633.615, "kg m^2", "vehicle body pitch inertia", kind="inertia")
+    P("m_f", 50.0, "kg", "front unsprung mass", kind="mass")
+    P("m_r", 45.0, "kg", "rear unsprung mass", kind="mass")
+    P("l_f", 1.123, "m", "front length (CG to front axle)", kind="length")
+    P("l_r", 1.377, "m", "rear length (CG to rear axle)", kind="length")
+    P("k_f2", 36952.0, "N/m", "front suspension spring stiffness (Table 1)", kind="stiffness")
+    P("k_r2", 30130.0, "N/m", "rear suspension spring stiffness (Table 1)", kind="stiffness")
+    P("k_f1", 140000.0, "N/m", "front tyre stiffness (Table 1)", kind="stiffness")
+    P("k_r1", 140000.0, "N/m", "rear tyre stiffness (Table 1)", kind="stiffness")
+    P("n_f2", 1.5, "1", "front suspension spring exponent", kind="exponent")
+    P("n_r2", 1.5, "1", "rear suspension spring exponent", kind="exponent")
+    P("n_f1", 1.25, "1", "front tyre spring exponent", kind="exponent")
+    P("n_r1", 1.25, "1", "rear tyre spring exponent", kind="exponent")
+    P("c_f2u", 500.0, "kg/s", "front suspension damping in rebound (tension)", kind="damping")
+    P(
+        "c_f2d",
+        500.0 / 1.39,
+        "kg/s",
+        "front suspension damping in compression",
+        kind="damping",
+        note="c_f2u / c_f2d = 1.39",
+    )
+    P("c_r2u", 500.0, "kg/s", "rear suspension damping in rebound (tension)", kind="damping", sweep=(0.0, 3000.0))
+    P(
+        "c_r2d",
+        500.0 / 1.39,
+        "kg/s",
+        "rear suspension damping in compression",
+        kind="damping",
+        note="c_r2u / c_r2d = 1.39",
+    )
+    P("c_f1", 10.0, "kg/s", "front tyre damping", kind="damping")
+    P("c_r1", 10.0, "kg/s", "rear tyre damping", kind="damping")
+    P("A", 0.08, "m", "road amplitude", kind="amplitude")
+    P("f", 3.6, "Hz", "road (forcing) frequency", kind="frequency", sweep=(0.01, 6.0))
+    P("alpha", math.pi / 9, "rad", "phase of the rear road input", kind="angle", sweep=(0.0, 2 * math.pi))
+    P(
+        "g",
+        9.81,
+        "m/s^2",
+        "gravitational acceleration",
+        kind="acceleration",
+        note="not given in the paper; 9.81 m/s^2 assumed",
+    )
+    return SimpleNamespace(**{p.name: p.symbol for p in spec.parameters})
 
 
 def halfcar(units: str = "cm", *, freeze_exponents: bool = True, unilateral_tyres: bool = False) -> ModelSpec:
@@ -67,84 +119,37 @@ def halfcar(units: str = "cm", *, freeze_exponents: bool = True, unilateral_tyre
         reference=REFERENCE,
         spring_units=units,
     )
-    P = spec.parameter
-    m_b = P("m_b", 1180.0, "kg", "vehicle body mass", kind="mass")
-    J = P("J", 633.615, "kg m^2", "vehicle body pitch inertia", kind="inertia")
-    m_f = P("m_f", 50.0, "kg", "front unsprung mass", kind="mass")
-    m_r = P("m_r", 45.0, "kg", "rear unsprung mass", kind="mass")
-    l_f = P("l_f", 1.123, "m", "front length (CG to front axle)", kind="length")
-    l_r = P("l_r", 1.377, "m", "rear length (CG to rear axle)", kind="length")
-    k_f2 = P("k_f2", 36952.0, "N/m", "front suspension spring stiffness (Table 1)", kind="stiffness")
-    k_r2 = P("k_r2", 30130.0, "N/m", "rear suspension spring stiffness (Table 1)", kind="stiffness")
-    k_f1 = P("k_f1", 140000.0, "N/m", "front tyre stiffness (Table 1)", kind="stiffness")
-    k_r1 = P("k_r1", 140000.0, "N/m", "rear tyre stiffness (Table 1)", kind="stiffness")
-    n_f2 = P("n_f2", 1.5, "1", "front suspension spring exponent", kind="exponent")
-    n_r2 = P("n_r2", 1.5, "1", "rear suspension spring exponent", kind="exponent")
-    n_f1 = P("n_f1", 1.25, "1", "front tyre spring exponent", kind="exponent")
-    n_r1 = P("n_r1", 1.25, "1", "rear tyre spring exponent", kind="exponent")
-    c_f2u = P("c_f2u", 500.0, "kg/s", "front suspension damping in rebound (tension)", kind="damping")
-    c_f2d = P(
-        "c_f2d",
-        500.0 / 1.39,
-        "kg/s",
-        "front suspension damping in compression",
-        kind="damping",
-        note="c_f2u / c_f2d = 1.39",
-    )
-    c_r2u = P(
-        "c_r2u", 500.0, "kg/s", "rear suspension damping in rebound (tension)", kind="damping", sweep=(0.0, 3000.0)
-    )
-    c_r2d = P(
-        "c_r2d",
-        500.0 / 1.39,
-        "kg/s",
-        "rear suspension damping in compression",
-        kind="damping",
-        note="c_r2u / c_r2d = 1.39",
-    )
-    c_f1 = P("c_f1", 10.0, "kg/s", "front tyre damping", kind="damping")
-    c_r1 = P("c_r1", 10.0, "kg/s", "rear tyre damping", kind="damping")
-    A = P("A", 0.08, "m", "road amplitude", kind="amplitude")
-    f = P("f", 3.6, "Hz", "road (forcing) frequency", kind="frequency", sweep=(0.01, 6.0))
-    alpha = P("alpha", math.pi / 9, "rad", "phase of the rear road input", kind="angle", sweep=(0.0, 2 * math.pi))
-    g = P(
-        "g",
-        9.81,
-        "m/s^2",
-        "gravitational acceleration",
-        kind="acceleration",
-        note="not given in the paper; 9.81 m/s^2 assumed",
-    )
+    q = _table1_parameters(spec)
 
     x_b = spec.coordinate("x_b", "m", "body heave at the centre of mass (up)")
     theta = spec.coordinate("theta", "rad", "body pitch (positive lowers the front)")
     x_f = spec.coordinate("x_f", "m", "front unsprung mass heave (up)")
     x_r = spec.coordinate("x_r", "m", "rear unsprung mass heave (up)")
 
-    spec.pitching_body("body", m_b, J, heave=x_b, pitch=theta)
-    spec.point_mass("front wheel", m_f, x_f)
-    spec.point_mass("rear wheel", m_r, x_r)
-    spec.set_gravity(g)
+    spec.pitching_body("body", q.m_b, q.J, heave=x_b, pitch=theta)
+    spec.point_mass("front wheel", q.m_f, x_f)
+    spec.point_mass("rear wheel", q.m_r, x_r)
+    spec.set_gravity(q.g)
 
-    front = x_b - l_f * sp.sin(theta)
-    rear = x_b + l_r * sp.sin(theta)
-    x_fd = spec.base_excitation("front road", "x_fd", amplitude=A, frequency=f)
-    x_rd = spec.base_excitation("rear road", "x_rd", amplitude=A, frequency=f, phase=alpha)
+    front = x_b - q.l_f * sp.sin(theta)
+    rear = x_b + q.l_r * sp.sin(theta)
+    x_fd = spec.base_excitation("front road", "x_fd", amplitude=q.A, frequency=q.f)
+    x_rd = spec.base_excitation("rear road", "x_rd", amplitude=q.A, frequency=q.f, phase=q.alpha)
 
-    spec.spring("front suspension spring", k_f2, n_f2, upper=front, lower=x_f, deflection="Delta_sf2")
-    spec.spring("rear suspension spring", k_r2, n_r2, upper=rear, lower=x_r, deflection="Delta_sr2")
+    spec.spring("front suspension spring", q.k_f2, q.n_f2, upper=front, lower=x_f, deflection="Delta_sf2")
+    spec.spring("rear suspension spring", q.k_r2, q.n_r2, upper=rear, lower=x_r, deflection="Delta_sr2")
     if unilateral_tyres:
-        spec.contact("front tyre", k_f1, n_f1, c_f1, upper=x_f, lower=x_fd, deflection="Delta_sf1")
-        spec.contact("rear tyre", k_r1, n_r1, c_r1, upper=x_r, lower=x_rd, deflection="Delta_sr1")
+        spec.contact("front tyre", q.k_f1, q.n_f1, q.c_f1, upper=x_f, lower=x_fd, deflection="Delta_sf1")
+        spec.contact("rear tyre", q.k_r1, q.n_r1, q.c_r1, upper=x_r, lower=x_rd, deflection="Delta_sr1")
     else:
-        spec.spring("front tyre spring", k_f1, n_f1, upper=x_f, lower=x_fd, deflection="Delta_sf1")
-        spec.spring("rear tyre spring", k_r1, n_r1, upper=x_r, lower=x_rd, deflection="Delta_sr1")
-    spec.asymmetric_damper("front suspension damper", c_f2u, c_f2d, upper=front, lower=x_f)
-    spec.asymmetric_damper("rear suspension damper", c_r2u, c_r2d, upper=rear, lower=x_r)
+        spec.spring("front tyre spring", q.k_f1, q.n_f1, upper=x_f, lower=x_fd, deflection="Delta_sf1")
+        spec.spring("rear tyre spring", q.k_r1, q.n_r1, upper=x_r, lower=x_rd, deflection="Delta_sr1")
+    spec.asymmetric_damper("front suspension damper", q.c_f2u, q.c_f2d, upper=front, lower=x_f)
+    spec.asymmetric_damper("rear suspension damper", q.c_r2u, q.c_r2d, upper=rear, lower=x_r)
     if not unilateral_tyres:
-        spec.damper("front tyre damper", c_f1, upper=x_f, lower=x_fd)
-        spec.damper("rear tyre damper", c_r1, upper=x_r, lower=x_rd)
-    spec.forcing_period = 1 / f
+        spec.damper("front tyre damper", q.c_f1, upper=x_f, lower=x_fd)
+        spec.damper("rear tyre damper", q.c_r1, upper=x_r, lower=x_rd)
+    spec.forcing_period = 1 / q.f
     spec.observe(x_b, theta, x_f, x_r, section=theta)
     if freeze_exponents:
         spec.freeze(**TABLE1_EXPONENTS)
