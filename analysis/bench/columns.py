@@ -39,7 +39,7 @@ BENCH_COLUMNS: dict[str, Column] = {
     "our_drift_at_disagree": Column("1", "how far our own section still moved in its last period there", ERROR),
     "our_drift_median_period1": Column("1", "the same drift, median over our period-1 alphas", ERROR),
     "same_period_n": Column("1", "alphas where the tool's section has our period", COUNT),
-    "our_speedup": Column("1", "the tool's wall time / ours, same tolerance", ESTIMATE),
+    "wall_vs_ours": Column("1", "the row's wall time / ours integrating every period, same tolerance", ESTIMATE),
     "points": Column("1", "sweep points", COUNT),
     "per_point_ms": Column("ms", "wall time per point through the sweep engine", ERROR),
     "work_per_point_ms": Column("ms", "the point's own work, computed in a loop", ERROR),

@@ -232,7 +232,7 @@ class EnsembleBench:
                 "cores_used": cpu / wall,
                 "how": how,
                 **agreement(self.ours, states, work.alphas),
-                "our_speedup": wall / self.our_wall,
+                "wall_vs_ours": wall / self.our_wall,
             }
         )
 
@@ -258,6 +258,6 @@ class EnsembleBench:
         pandas.DataFrame
             One row per tool and method, ours first: the work's size and tolerances, wall,
             compilation and CPU time [s], cores used, how it ran, its :func:`agreement` with
-            ours and ``our_speedup`` (its wall time / ours).
+            ours and ``wall_vs_ours`` (its wall time / that of ours integrating every period).
         """
         return pd.DataFrame(self.rows)

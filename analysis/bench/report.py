@@ -308,7 +308,7 @@ def _ensemble_lines(ensemble: pd.DataFrame) -> list[str]:
         f"strobe states kept, no Lyapunov exponent, {first['setting']} for every tool, on two cores (measured once; "
         "worker start and JIT compilation included in the wall time, compilation also apart):",
         "",
-        "| tool | method | how | wall s | of which compile | CPU s | cores used | our speedup (same tolerance) "
+        "| tool | method | how | wall s | of which compile | CPU s | cores used | wall / ours (same tolerance) "
         "| period-1 alphas (ours) | agree there | max rel. difference, last state | over the window "
         "| disagree at [deg] | our drift there | same period |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -316,14 +316,15 @@ def _ensemble_lines(ensemble: pd.DataFrame) -> list[str]:
     for r in ensemble.itertuples():
         lines.append(
             f"| {r.tool} | {r.method} | {r.how} | {r.wall_s:.1f} | {r.compile_s:.1f} | {r.cpu_s:.1f} "
-            f"| {r.cores_used:.2f} | **{r.our_speedup:.1f}x** | {r.period1_alphas} | {r.agree_at_period1} "
+            f"| {r.cores_used:.2f} | **{r.wall_vs_ours:.2f}** | {r.period1_alphas} | {r.agree_at_period1} "
             f"| {_fmt(r.max_rel_diff_last, 2)} | {_fmt(r.max_rel_diff_window, 2)} | {r.disagree_deg} "
             f"| {_fmt(r.our_drift_at_disagree, 2)} | {r.same_period_n} of {r.alphas} |"
         )
     lines += [
         "",
-        "Speedups are against the first row of ours, which integrates every period as the peers do; the",
-        "second row of ours takes settled periodic orbits (`--settle`, the sweeps' default).",
+        "Wall / ours: each row's wall time over the first row of ours, which integrates every period as the",
+        "peers do (a peer's value is our speedup over it); the second row of ours takes settled periodic",
+        "orbits (`--settle`, the sweeps' default), so its value below 1 is that option's own gain.",
         "Agreement: the last strobe state within 1e-3 of each coordinate's largest value (the resolution",
         "of the period detection) at the alphas where our section is period-1.",
         "Over the whole kept window the difference is larger: periodic orbits attract slowly, and each",
