@@ -42,10 +42,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
 import sympy as sp
 
 from .functions import branch, damper_coefficient, spow, spring_energy
-from .spec import AsymmetricDamper, Contact, ModelSpec, PitchingBody, PointMass, TravelStop, t
+from .spec import AsymmetricDamper, Contact, ModelSpec, PitchingBody, PointMass, SpecError, TravelStop, t
 
 
 @dataclass(frozen=True)
@@ -375,6 +376,7 @@ def derive(spec: ModelSpec) -> EquationsOfMotion:
     potential = gravity + sum((kind.potential for kind in kinds), sp.S.Zero)
     generalized = [sum(terms, sp.S.Zero) for terms in zip(*(kind.generalized for kind in kinds))]
     mass_matrix, forces, accelerations = _solve_euler_lagrange(kinetic - potential, generalized, q, qd, qdd, ddt)
+    _check_inertia_at_rest(spec, mass_matrix, q)
     return EquationsOfMotion(
         spec=spec,
         q=q,
@@ -520,6 +522,29 @@ def _external_force_terms(spec: ModelSpec, qd: list[sp.Symbol], ddt: _TimeDeriva
     for force in spec.forces:
         generalized = [g + term for g, term in zip(generalized, _virtual_power(force.value, ddt(force.height), qd))]
     return _ElementTerms(sp.S.Zero, generalized, [], [])
+
+
+def _check_inertia_at_rest(spec: ModelSpec, mass_matrix: sp.Matrix, q: list[sp.Symbol]) -> None:
+    """Refuse a mass matrix that is singular at rest (every coordinate 0, the default parameters).
+
+    The integration starts there, and a singular mass matrix has no accelerations: without
+    this check the first step fails as a collapsed step size, or the motion "diverges".
+    """
+    at_rest = {p.symbol: p.default for p in spec.parameters} | dict.fromkeys(q, 0)
+    try:
+        numeric = np.array(mass_matrix.subs(at_rest).evalf(), dtype=float)
+    except (TypeError, ValueError):  # pragma: no cover - every declared symbol has a value
+        return
+    scale = np.abs(numeric).max(initial=0.0)
+    if scale > 0 and np.linalg.cond(numeric) < 1e12:
+        return
+    without = [c.name for i, c in enumerate(spec.coordinates) if np.abs(numeric[i]).max() <= 1e-12 * scale]
+    which = f"coordinate(s) {', '.join(without)} carry no inertia there" if without else "its rows are dependent"
+    raise SpecError(
+        f"model {spec.name!r}: the mass matrix is singular at rest (coordinates 0, default parameters): {which}. "
+        "Point masses count their vertical motion only (m/2 (d height/dt)^2); a rotation with inertia is a "
+        "pitching_body"
+    )
 
 
 def _solve_euler_lagrange(

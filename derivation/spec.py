@@ -589,6 +589,11 @@ class ModelSpec:
     def point_mass(self, name: str, mass: sp.Symbol, height: sp.Expr) -> None:
         """Add a mass that moves vertically.
 
+        Its kinetic energy is ``m/2 (d height/dt)^2``: only the vertical motion counts, so a
+        coordinate that moves it sideways (a pendulum's angle at the bottom) gives it no
+        inertia there, and :func:`derivation.lagrange.derive` refuses a mass matrix that is
+        singular at rest. A rotation with inertia is a :meth:`pitching_body`.
+
         Parameters
         ----------
         name
@@ -864,7 +869,12 @@ class ModelSpec:
         return [c.symbol for c in self.coordinates]
 
     def validate(self) -> None:
-        """Check that every expression uses only declared symbols."""
+        """Check the name, that every expression uses only declared symbols, and the bookkeeping."""
+        if not (self.name.isascii() and self.name.isidentifier()):
+            raise SpecError(
+                f"model name {self.name!r} must be a C identifier (ASCII letters, digits and _, not starting "
+                "with a digit): it names the generated files and functions"
+            )
         if not self.coordinates:
             raise SpecError(f"model {self.name!r} declares no coordinates")
         if not any(True for _ in self.bodies):

@@ -622,6 +622,9 @@ def test_spec_file_errors_and_argument_errors(tmp_path, capsys):
     assert_one_error(capsys.readouterr().err, "poincare", "line 1: invalid syntax")
     assert cli_main(["poincare", "--model", str(tmp_path / "raises.py"), "--out", str(tmp_path)]) == 2
     assert_one_error(capsys.readouterr().err, "poincare", "raised ZeroDivisionError")
+    (tmp_path / "number.py").write_text("def spec():\n    return 42\n")
+    assert cli_main(["poincare", "--model", str(tmp_path / "number.py"), "--out", str(tmp_path)]) == 2
+    assert_one_error(capsys.readouterr().err, "poincare", "spec() returned int 42, not a derivation.spec.ModelSpec")
     with pytest.raises(SystemExit) as caught:
         cli_main(["bifurcation", "--param", "c_r2u", "--workers", "0"])
     assert caught.value.code == 2 and "--workers: 0 is not allowed" in capsys.readouterr().err

@@ -727,6 +727,15 @@ def model_from_spec(spec: Any, origin: str = "spec") -> Model:
     return Model(spec.name, g.manifest, g.files, origin=origin)
 
 
+def _checked_spec(spec: Any, what: str) -> Any:
+    """``spec`` if it is a :class:`derivation.spec.ModelSpec`; a :class:`ModelError` saying ``what`` it is otherwise."""
+    from derivation.spec import ModelSpec
+
+    if not isinstance(spec, ModelSpec):
+        raise ModelError(f"{what} {type(spec).__name__} {spec!r:.60}, not a derivation.spec.ModelSpec")
+    return spec
+
+
 def _spec_from_file(path: Path) -> Any:
     if not path.exists():
         raise FileNotFoundError(f"spec file {path} does not exist")
@@ -737,9 +746,11 @@ def _spec_from_file(path: Path) -> Any:
     try:
         module_spec.loader.exec_module(module)
         if hasattr(module, "spec"):
-            return module.spec()
+            return _checked_spec(module.spec(), f"spec file {path}: spec() returned")
         if hasattr(module, "SPEC"):
-            return module.SPEC
+            return _checked_spec(module.SPEC, f"spec file {path}: SPEC is")
+    except ModelError:
+        raise
     except SyntaxError as exc:
         raise ModelError(f"spec file {path}, line {exc.lineno}: {exc.msg}: fix the file") from exc
     except Exception as exc:  # the user's code: say where, keep the traceback for --debug

@@ -44,6 +44,31 @@ def test_duplicate_names_unknown_kinds_and_bad_defaults():
         spec.parameter("n", 0.5, "1", "exponent", kind="exponent")
 
 
+def test_a_name_that_is_not_a_c_identifier_is_an_error():
+    spec = oscillator()
+    spec.name = "lin-osc"
+    with pytest.raises(SpecError, match=r"'lin-osc' must be a C identifier"):
+        derive(spec)
+
+
+def test_a_mass_matrix_singular_at_rest_is_an_error_naming_the_coordinate():
+    """A pendulum bob as a point mass: its height -L cos(th) does not move at th = 0 to first order."""
+    import sympy as sp
+
+    spec = ModelSpec("pendulum", spring_units="si")
+    m = spec.parameter("m", 1.0, "kg", "bob", kind="mass")
+    length = spec.parameter("L", 1.0, "m", "arm", kind="length")
+    f = spec.parameter("f", 1.0, "Hz", "forcing frequency", kind="frequency")
+    th = spec.coordinate("th", "rad", "angle")
+    spec.point_mass("bob", m, -length * sp.cos(th))
+    spec.forcing_period = 1 / f
+    with pytest.raises(SpecError, match=r"singular at rest.*coordinate\(s\) th carry no inertia.*pitching_body"):
+        derive(spec)
+    spec.bodies.clear()
+    spec.point_mass("bob", m, length * sp.sin(th))  # moves vertically at th = 0: a mass matrix m L^2 there
+    assert derive(spec).mass_matrix.subs(th, 0) == sp.Matrix([[m * length**2]])
+
+
 def test_missing_forcing_period_is_an_error():
     spec = oscillator()
     spec.forcing_period = None
