@@ -46,7 +46,7 @@ from .engine.sweeps import LOCK_NAME
 from .engine.workers import WorkerLost, process_pool
 from .fmu import export_fmu
 from .paper.document import check_in_browser
-from .paper.report import build_report
+from .paper.report import build_report, require_tables
 from .paper.reproduce import reproduce_paper
 from .studies import STUDIES
 from .studies.base import Context, Study, StudyResult, parse_assignments
@@ -312,6 +312,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Rebuild the reproduction report from the tables in --out (no computing)."""
+    require_tables(Path(args.out))  # before the lock, which would leave a file in the directory
     out = prepare_out(Path(args.out))
     with output_lock(out):
         page, md = build_report(out)

@@ -674,3 +674,15 @@ def test_a_resumed_progress_bar_counts_only_this_runs_points(duffing, tmp_path, 
     run(sweep, workdir=tmp_path, executor=cf.ThreadPoolExecutor(2), progress=True)
     (bar,) = bars
     assert bar.kwargs["initial"] == 1 and bar.kwargs["total"] == 4 and sum(bar.updates) == 3
+
+
+def test_a_report_of_a_directory_without_tables_is_refused(tmp_path, capsys):
+    """`halfcar report` on an empty or missing directory says what to run, and writes nothing."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert cli_main(["report", "--out", str(empty)]) == 2
+    assert_one_error(capsys.readouterr().err, "report", "holds no tables of `halfcar paper`")
+    assert not any(empty.iterdir())
+    assert cli_main(["report", "--out", str(tmp_path / "missing")]) == 2
+    assert_one_error(capsys.readouterr().err, "report", "no directory")
+    assert not (tmp_path / "missing").exists()

@@ -148,6 +148,25 @@ def gather_claims(out: Path) -> list[Claim]:
     return claims
 
 
+def require_tables(out: Path) -> None:
+    """Refuse a directory that holds no table of ``halfcar paper`` (a report of nothing).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The directory the report would be built from.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        ``out`` is missing, or holds neither ``run.json`` nor any table.
+    """
+    if not out.is_dir():
+        raise FileNotFoundError(f"no directory {out}: run `halfcar paper --out {out}` first")
+    if not (out / "run.json").exists() and not any(out.glob("*.csv")) and not any(out.glob("*.parquet")):
+        raise ValueError(f"{out} holds no tables of `halfcar paper`: run `halfcar paper --out {out}` first")
+
+
 def build_report(out: Path | str) -> tuple[Path, Path]:
     """Write ``report.md`` and ``report.html`` from the tables in ``out``.
 
@@ -160,8 +179,14 @@ def build_report(out: Path | str) -> tuple[Path, Path]:
     -------
     tuple of pathlib.Path
         The HTML and the Markdown file.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        ``out`` is missing, or holds neither ``run.json`` nor any table.
     """
     out = Path(out)
+    require_tables(out)
     model = load_model(MODEL)
     claims = gather_claims(out)
     run = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
