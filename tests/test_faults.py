@@ -577,6 +577,21 @@ def test_a_protocol_too_short_in_physical_time_warns_in_the_log_and_the_sidecar(
     assert settled.warnings == []  # the paper's protocol: 1190 transient periods = 330 s, 58 relaxation times
 
 
+def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
+    from analysis.studies.chaos_map import chaos_map_study
+
+    model = load_model("halfcar")
+    result = chaos_map_study(
+        model, None, tmp_path, x="f", x_values=(3.0, 4.0), y="alpha", y_values=(0.0,), periods=40, keep=10,
+        executor=cf.ThreadPoolExecutor(1), progress=False,
+    )  # fmt: skip
+    assert (
+        result.warnings and "of 2 points rest on too little physical time (at f = 3, alpha = 0:" in result.warnings[0]
+    )
+    sidecar = json.loads((tmp_path / "chaos_map_f_alpha.json").read_text())
+    assert sidecar["warnings"] == result.warnings
+
+
 @pytest.mark.parametrize(
     "argv, status, needle",
     [

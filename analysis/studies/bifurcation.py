@@ -184,7 +184,7 @@ def bifurcation(
 
 
 def short_protocol(
-    model: Model, base: Mapping[str, float], param: str, values: Sequence[float], *, periods: int, keep: int
+    model: Model, base: Mapping[str, float], points: Sequence[Mapping[str, float]], *, periods: int, keep: int
 ) -> str:
     """Why the protocol is too short in physical time for lambda_1 and the motion labels ("" if it is not).
 
@@ -192,7 +192,7 @@ def short_protocol(
     ``(periods - keep) T``, must last at least 5 relaxation times of the linearisation at rest
     (:func:`~analysis.engine.orbits.relaxation_time`) and the kept window, ``keep T``, at
     least one; otherwise lambda_1 measures the transient from rest (``--set f=1e6`` made every
-    value "chaotic" with lambda_1 = 1320 1/s over 1.4 ms). Checked at every value.
+    value "chaotic" with lambda_1 = 1320 1/s over 1.4 ms). Checked at every point.
 
     Parameters
     ----------
@@ -200,34 +200,33 @@ def short_protocol(
         The model.
     base : mapping of str to float
         The fixed parameters.
-    param : str
-        The swept parameter.
-    values : sequence of float
-        Its values.
+    points : sequence of mapping of str to float
+        The swept parameters' values at each point of the sweep.
     periods, keep : int
-        Forcing periods per value, and how many are kept.
+        Forcing periods per point, and how many are kept.
 
     Returns
     -------
     str
-        The warning, naming the first value that falls short and how many do.
+        The warning, naming the first point that falls short and how many do.
     """
-    short: list[tuple[float, list[str]]] = []
-    for value in values:
+    short: list[tuple[Mapping[str, float], list[str]]] = []
+    for point in points:
         try:
-            p = model.params(base, **{param: float(value)})
+            p = model.params(base, **{name: float(v) for name, v in point.items()})
         except ValueError:
             continue  # the point fails and says why
         period = model.forcing_period(p)
         found = protocol_shortfalls(model, p, transient_s=(periods - keep) * period, window_s=keep * period)
         if found:
-            short.append((float(value), found))
+            short.append((point, found))
     if not short:
         return ""
-    value, found = short[0]
+    point, found = short[0]
+    where = ", ".join(f"{name} = {float(v):g}" for name, v in point.items())
     return (
-        f"lambda_1 and the motion labels of {len(short)} of {len(values)} values rest on too little physical time "
-        f"(at {param} = {value:g}: {'; '.join(found)}, tau being the slowest decay time of the linearisation at "
+        f"lambda_1 and the motion labels of {len(short)} of {len(points)} points rest on too little physical time "
+        f"(at {where}: {'; '.join(found)}, tau being the slowest decay time of the linearisation at "
         "rest): they describe the transient from rest, not the attractor; use more --periods"
     )
 
@@ -504,7 +503,7 @@ def bifurcation_study(
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     frame = writer.run(sweep, executor=executor, progress=progress)
-    short = short_protocol(model, sweep.base, param, values, periods=periods, keep=keep)
+    short = short_protocol(model, sweep.base, [{param: v} for v in values], periods=periods, keep=keep)
     if short:
         writer.warn(short)
     section, per_value = _write_tables(writer, model, sweep, frame, param, lyapunov=lyapunov, degrees=degrees)

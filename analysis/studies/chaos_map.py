@@ -32,7 +32,15 @@ from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .bifurcation import SETTLE, SETTLED_AT, SWEEP_SOLVER, bifurcation_columns, settle_argument, sweep_values
+from .bifurcation import (
+    SETTLE,
+    SETTLED_AT,
+    SWEEP_SOLVER,
+    bifurcation_columns,
+    settle_argument,
+    short_protocol,
+    sweep_values,
+)
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
@@ -339,6 +347,10 @@ def chaos_map_study(
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     table = writer.run(sweep, executor=executor, progress=progress)
+    grid = [{x: xv, y: yv} for xv in x_values for yv in y_values]
+    short = short_protocol(model, sweep.base, grid, periods=periods, keep=keep)
+    if short:
+        writer.warn(short)
     measured = [
         "lambda1",
         "lambda1_stderr",
