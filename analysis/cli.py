@@ -24,6 +24,7 @@ import contextlib
 import functools
 import logging
 import math
+import os
 import signal
 import sys
 import tempfile
@@ -576,7 +577,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0, 1 (the run failed), 2 (a usage error), 130 (Ctrl-C) or 143 (SIGTERM).
+        0, 1 (the run failed), 2 (a usage error), 130 (Ctrl-C), 141 (stdout's reader went
+        away) or 143 (SIGTERM).
     """
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -596,6 +598,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         kept = "; finished points are kept, the same command resumes" if _is_sweep(args) else ""
         print(f"halfcar {args.command}: {what}{kept}", file=sys.stderr)
         return 143 if terminated else 130
+    except BrokenPipeError:  # the reader of stdout went away (`halfcar info | head`): nothing to report
+        _silence_stdout()
+        return 141
     except Exception as exc:
         known = _error_status(exc)
         if args.debug:
@@ -610,6 +615,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing it at exit raises no second BrokenPipeError."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
 
 
 def _is_sweep(args: argparse.Namespace) -> bool:

@@ -603,6 +603,9 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
         (["poincare", "--points", "0"], 2, "points=0"),
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
+        (["poincare", "--set", "zzz=1"], 2, "unknown parameter 'zzz' for model 'halfcar'. Known parameters: m_b,"),
+        (["chaos-map", "--model", "duffing", "--x-num", "2", "--y-num", "2"], 2,
+         "--x f: model 'duffing' has no parameter 'f' (--x and --y default to the half-car's f and alpha)"),
         (["poincare", "--coordinate", "nope"], 2, "--coordinate 'nope' is not a coordinate"),
         (["bifurcation", "--param", "c_r2u", "--start", "nan", "--stop", "1"], 2, "must be finite"),
         (["bifurcation", "--param", "c_r2u", "--num", "2", "--dask", "tcp://127.0.0.1:1", "--dask-timeout", "0.5"], 1,
@@ -701,3 +704,14 @@ def test_a_report_of_a_directory_without_tables_is_refused(tmp_path, capsys):
     assert cli_main(["report", "--out", str(tmp_path / "missing")]) == 2
     assert_one_error(capsys.readouterr().err, "report", "no directory")
     assert not (tmp_path / "missing").exists()
+
+
+def test_a_closed_stdout_ends_the_run_quietly(tmp_path, capsys, monkeypatch):
+    """`halfcar info | head`: the reader went away; exit 141 as a shell would, with no error message."""
+
+    def reader_gone(*args, **kwargs):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr("analysis.cli.load_model", reader_gone)
+    assert cli_main(["poincare", "--out", str(tmp_path)]) == 141
+    assert capsys.readouterr().err == ""

@@ -340,7 +340,7 @@ class Model:
         info = self.parameters.get(name)
         if info is None:
             close = difflib.get_close_matches(str(name), self.param_names, n=3)
-            hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+            hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else "."
             raise ParameterError(
                 f"unknown parameter {name!r} for model {self.name!r}{hint} Known parameters: {', '.join(self.param_names)}"
             )

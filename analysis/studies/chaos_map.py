@@ -384,6 +384,13 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
+    for axis in ("x", "y"):
+        name = getattr(args, axis)
+        if name not in ctx.model.param_names:
+            raise ValueError(
+                f"--{axis} {name}: model {ctx.model.name!r} has no parameter {name!r} (--x and --y default to the "
+                f"half-car's f and alpha); its parameters: {', '.join(ctx.model.param_names)}"
+            )
     xs = sweep_values(ctx.model, args.x, args.x_start, args.x_stop, args.x_num, args.x_degrees)
     ys = sweep_values(ctx.model, args.y, args.y_start, args.y_stop, args.y_num, args.y_degrees)
     return chaos_map_study(
