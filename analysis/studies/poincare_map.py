@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from ..engine.integrate import poincare
 from ..engine.model import Model
+from ..engine.orbits import period_of
 from ..engine.solver import Solver
 from .base import Context, Study, StudyResult, Writer
 from .plotting import label, letters, marker_size, panels, save
@@ -73,17 +76,36 @@ def poincare_map_figure(
         The PNG and PDF written.
     """
     fig, axes = panels(len(coordinates), width=5.0, height=4.0)
+    period = period_of(frame[list(model.state_names)].to_numpy()) if len(frame) else 0
+    orbit = f": a period-{period} orbit ({period} point{'s' if period > 1 else ''} to plotting resolution)"
     for ax, coord, letter in zip(axes, coordinates, letters(len(coordinates))):
         velocity = model.state_names[model.state_names.index(coord) + len(model.coordinates)]
-        size = marker_size(len(frame), dense=0.8, crowd=4300)  # Fig. 8: 4300 points a panel
+        # Fig. 8: 4300 points a panel; an orbit's few points are drawn as dots that can be seen
+        size = 12.0 if period else marker_size(len(frame), dense=0.8, crowd=4300)
         ax.scatter(frame[coord], frame[velocity], s=size, color="k", linewidths=0, rasterized=True)
+        if period:
+            _frame_orbit(ax, frame[coord].to_numpy(), frame[velocity].to_numpy())
         ax.set_xlabel(label(coord, model.unit(coord)))
         ax.set_ylabel(label(velocity, model.unit(velocity)))
-        ax.set_title(f"({letter}) {len(frame)} points", fontsize=10)
+        ax.set_title(f"({letter}) {len(frame)} points{orbit if period else ''}", fontsize=10)
         ax.grid(True, alpha=0.25)
     fig.suptitle(title or "Poincare maps (t = kT)", fontsize=11)
     fig.tight_layout()
     return save(fig, stem)
+
+
+def _frame_orbit(ax: Any, x: np.ndarray, y: np.ndarray) -> None:
+    """Axes around a periodic section's few points: at least 2 % of each value wide, no offset labels.
+
+    Otherwise the points of a period-1 orbit, equal to the integration error, fill the panel
+    like an attractor's cloud under tick labels such as ``1e-9 - 6.2145e-4``.
+    """
+    for values, set_lim in ((x, ax.set_xlim), (y, ax.set_ylim)):
+        centre = (values.max() + values.min()) / 2
+        half = max(np.ptp(values), 0.02 * np.abs(values).max(), 1e-12)
+        set_lim(centre - half, centre + half)
+    ax.ticklabel_format(useOffset=False)
+    ax.locator_params(nbins=4)  # the full-precision labels are long
 
 
 def poincare_study(

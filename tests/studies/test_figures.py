@@ -96,3 +96,23 @@ def test_marker_size_grows_as_points_get_few():
     assert marker_size(60_250) == pytest.approx(0.6) and marker_size(12) == pytest.approx(9.0)
     assert marker_size(4300, dense=0.8, crowd=4300) == pytest.approx(0.8)
     assert marker_size(1000) > marker_size(10_000) > marker_size(100_000)
+
+
+def test_a_periodic_poincare_section_is_drawn_as_its_points_not_as_a_cloud(monkeypatch, tmp_path):
+    """Strobe states equal to 1e-9 (the integration error) are one point: the panel says so and spans 2 %."""
+    from analysis.studies import poincare_map
+
+    saved = []
+    monkeypatch.setattr(poincare_map, "save", lambda fig, stem: saved.append(fig) or [])
+    model = load_model("halfcar")
+    rng = np.random.default_rng(0)
+    fixed = 0.01 + np.arange(model.n_state) / 100
+    periodic = pd.DataFrame(fixed + 1e-9 * rng.standard_normal((200, model.n_state)), columns=model.state_names)
+    chaotic = pd.DataFrame(rng.standard_normal((200, model.n_state)), columns=model.state_names)
+    for frame in (periodic, chaotic):
+        poincare_map.poincare_map_figure(model, frame, tmp_path / "p", coordinates=("x_b",))
+    (ax_periodic,), (ax_chaotic,) = (fig.axes for fig in saved)
+    assert "a period-1 orbit" in ax_periodic.get_title() and "orbit" not in ax_chaotic.get_title()
+    lo, hi = ax_periodic.get_xlim()
+    assert hi - lo == pytest.approx(2 * 0.02 * 0.01, rel=1e-3) and lo < 0.01 < hi
+    assert ax_periodic.xaxis.get_major_formatter().get_useOffset() is False
