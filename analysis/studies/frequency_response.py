@@ -27,7 +27,7 @@ from ..engine.model import Model
 from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
-from .base import Context, Study, StudyResult, Writer
+from .base import LOG, Context, Study, StudyResult, Writer
 from .bifurcation import SWEEP_SOLVER
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
@@ -477,6 +477,38 @@ def dwell_figure(
     return save(fig, stem)
 
 
+def bounded_dwell_note(table: pd.DataFrame, dwell: Dwell, param: str) -> str:
+    """Which steps the floor frequency shortened, and to how many periods ("" if none).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The response table (its ``transient_periods`` and ``measure_periods`` columns).
+    dwell : Dwell
+        The dwell asked for.
+    param : str
+        The swept parameter.
+
+    Returns
+    -------
+    str
+        The note, naming the range of ``param`` bounded and the fewest periods a step got.
+    """
+    ok = table[table["status"] == "ok"] if "status" in table else table
+    if ok.empty or "measure_periods" not in ok:
+        return ""
+    short = ok[(ok["transient_periods"] < dwell.transient_periods) | (ok["measure_periods"] < dwell.measure_periods)]
+    if short.empty:
+        return ""
+    least = short.loc[short["measure_periods"].idxmin()]
+    return (
+        f"below the floor frequency of {dwell.floor_frequency:g} Hz (1/period) a step lasts as long as one there, not "
+        f"{dwell.transient_periods} + {dwell.measure_periods} periods: {short[param].nunique()} values of {param} "
+        f"({short[param].min():g} to {short[param].max():g}), down to {int(least['transient_periods'])} + "
+        f"{int(least['measure_periods'])} at {param} = {least[param]:g} (--floor-frequency 0: no bound)"
+    )
+
+
 def frequency_response_study(
     model: Model,
     params: Mapping[str, float] | None,
@@ -537,6 +569,9 @@ def frequency_response_study(
     table, states = split_response(raw, sweep.param)
     table = table[table["coordinate"].isin(chosen) | (table["status"] != "ok")].reset_index(drop=True)
     jumps = detect_jumps(table, param=sweep.param, **JUMP_RULE)
+    bounded = bounded_dwell_note(table, dwell, sweep.param)
+    if bounded:
+        LOG.info(f"{name}: {bounded}")
     columns = response_columns(model, sweep.param)
     writer.table(name, table, sweep.protocol, columns=columns)
     writer.table(f"{name}_states", states, sweep.protocol, columns=columns)

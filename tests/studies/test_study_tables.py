@@ -145,3 +145,31 @@ def test_cli_end_to_end_on_short_protocols(tmp_path):
     assert cli_main(["lyapunov", "--transient", "5", "--periods", "40", "--out", str(out)]) == 0
     assert len(pd.read_csv(out / "lyapunov_spectrum.csv")) == 8
     assert cli_main(["info", "--set", "f=-1"]) == 2  # a clear error, not a traceback
+
+
+def test_a_dwell_shortened_by_the_floor_frequency_is_said(tmp_path, caplog):
+    """Duffing's period is 2 pi s: below 1 Hz each step lasts as long as one at 1 Hz, 10 s, not 10 periods."""
+    import concurrent.futures as cf
+    import logging
+
+    from analysis import load_model
+    from analysis.studies.frequency_response import Dwell, frequency_response_study
+
+    model = load_model("duffing")
+    with caplog.at_level(logging.INFO, logger="analysis.studies"):
+        result = frequency_response_study(
+            model, None, tmp_path, values=(0.8, 1.2), param="w", dwell=Dwell(6, 4, 1.0),
+            executor=cf.ThreadPoolExecutor(1), progress=False, figure_stem=None,
+        )  # fmt: skip
+    ok = result.tables["frequency_response"]
+    # the bound by hand: at w = 0.8 rad/s (T = 7.85 s) max(1, floor(6 / 7.85)) = max(1, floor(4 / 7.85)) = 1
+    assert set(ok["transient_periods"]) == {1} and set(ok["measure_periods"]) == {1}
+    note = next(r.getMessage() for r in caplog.records if "floor frequency" in r.getMessage())
+    assert "not 6 + 4 periods: 2 values of w (0.8 to 1.2), down to 1 + 1 at w = 0.8" in note
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="analysis.studies"):
+        frequency_response_study(
+            model, None, tmp_path / "free", values=(0.8,), param="w", dwell=Dwell(6, 4, None),
+            executor=cf.ThreadPoolExecutor(1), progress=False, figure_stem=None,
+        )  # fmt: skip
+    assert not any("floor frequency" in r.getMessage() for r in caplog.records)
