@@ -207,7 +207,7 @@ def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: boo
 
 def run_study(study: Study, args: argparse.Namespace) -> int:
     """Build the study's context from the common options and run it."""
-    model = load_model(args.model)
+    model = load_model(args.model, unfreeze=args.unfreeze)
     params = model.params(parse_assignments(args.set))
     coordinates = model.select(args.coordinate, what="--coordinate") if getattr(args, "coordinate", None) else None
     out = prepare_out(Path(args.out))
@@ -328,6 +328,12 @@ def cmd_report(args: argparse.Namespace) -> int:
 def add_common(p: argparse.ArgumentParser, study: Study) -> None:
     """The options every study takes: model, parameters, output, and (when used) coordinates and workers."""
     p.add_argument("--model", default="halfcar", help="built-in model name or spec file *.py (default: halfcar)")
+    p.add_argument(
+        "--unfreeze",
+        action="store_true",
+        help="a built-in model with no frozen parameters, e.g. the half-car's spring exponents free (derived at "
+        "run time; default: as generated)",
+    )
     p.add_argument(
         "--set",
         action="append",

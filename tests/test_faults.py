@@ -604,6 +604,13 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
         (["poincare", "--set", "zzz=1"], 2, "unknown parameter 'zzz' for model 'halfcar'. Known parameters: m_b,"),
+        (["bifurcation", "--param", "n_f1", "--start", "1", "--stop", "2", "--num", "2"], 2,
+         "n_f1 frozen at 1.25 in its generated code (for speed). load_model('halfcar', unfreeze=True) (the command "
+         "line's --unfreeze)"),
+        (["bifurcation", "--param", "m_b", "--start", "-10", "--stop", "10", "--num", "2"], 2,
+         "parameter m_b = -10.0 is not allowed: m_b (vehicle body mass, kg) must be finite and > 0"),
+        (["frequency-response", "--start", "0", "--stop", "1", "--step", "0.5"], 2, "parameter f = 0.0 is not allowed"),
+        (["frequency-response", "--start", "2", "--stop", "1"], 2, "--start 2.0, --stop 1.0, --step 0.01: need start"),
         (["chaos-map", "--model", "duffing", "--x-num", "2", "--y-num", "2"], 2,
          "--x f: model 'duffing' has no parameter 'f' (--x and --y default to the half-car's f and alpha)"),
         (["poincare", "--coordinate", "nope"], 2, "--coordinate 'nope' is not a coordinate"),
@@ -715,3 +722,16 @@ def test_a_closed_stdout_ends_the_run_quietly(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("analysis.cli.load_model", reader_gone)
     assert cli_main(["poincare", "--out", str(tmp_path)]) == 141
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.slow
+def test_unfreeze_lets_a_frozen_exponent_vary_and_agrees_with_the_frozen_model_at_its_value(tmp_path):
+    """--unfreeze derives the half-car with free exponents: at Table 1's n_f1 it is the generated model."""
+    frozen, free = load_model("halfcar"), load_model("halfcar", unfreeze=True)
+    at_table1 = poincare(free, {"n_f1": 1.25}, 20, 5).y
+    np.testing.assert_allclose(at_table1, poincare(frozen, None, 20, 5).y, rtol=1e-6, atol=1e-9)
+    assert not np.allclose(poincare(free, {"n_f1": 1.4}, 20, 5).y, at_table1, rtol=1e-3)
+    argv = ["bifurcation", "--unfreeze", "--param", "n_f1", "--start", "1.2", "--stop", "1.3", "--num", "2"]
+    assert cli_main([*argv, "--periods", "6", "--keep", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    section = pd.read_csv(tmp_path / "bifurcation_n_f1.csv")
+    assert sorted(section["value"].unique()) == [1.2, 1.3] and (section["status"] == "ok").all()

@@ -362,7 +362,7 @@ class Model:
             raise FrozenParameterError(
                 f"parameter {name} = {number!r} cannot be used: model {self.name!r} has {name} frozen at "
                 f"{info.frozen!r} in its generated code (for speed). load_model({self.name!r}, unfreeze=True) "
-                "builds a variant in which it can vary"
+                "(the command line's --unfreeze) builds a variant in which it can vary"
             )
         return number
 

@@ -599,7 +599,30 @@ def sweep_values(
         start = declared[0] * scale if start is None else start
         stop = declared[1] * scale if stop is None else stop
     factor = math.pi / 180 if degrees else 1.0
-    return linspace(start * factor, stop * factor, num)
+    values = linspace(start * factor, stop * factor, num)
+    check_sweep_ends(model, param, values)
+    return values
+
+
+def check_sweep_ends(model: Model, param: str, values: Sequence[float]) -> None:
+    """Refuse a sweep whose first or last value the parameter does not allow (frozen, out of range) up front.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    param : str
+        The swept parameter.
+    values : sequence of float
+        Its values, in order (a range: its ends bound the rest).
+
+    Raises
+    ------
+    ParameterError
+        Naming the parameter, the value and what is allowed (rather than every point failing).
+    """
+    for value in (values[0], values[-1]) if len(values) else ():
+        model.params(None, **{param: value})
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:

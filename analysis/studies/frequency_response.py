@@ -28,7 +28,7 @@ from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer
-from .bifurcation import SWEEP_SOLVER
+from .bifurcation import SWEEP_SOLVER, check_sweep_ends
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
 #: The jump rule of :func:`detect_jumps`.
@@ -152,7 +152,7 @@ STEP_COLUMNS = ("max_abs", "strobe_spread", "transient_periods", "measure_period
 
 
 def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...]:
-    """``start, start + step, ..., stop`` (rounded to 10 decimals), for ``0 < start < stop``.
+    """``start, start + step, ..., stop`` (rounded to 10 decimals), for ``start < stop``.
 
     Parameters
     ----------
@@ -168,8 +168,8 @@ def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...
     tuple of float
         The values.
     """
-    if not (start > 0 and stop > start and step > 0):
-        raise ValueError(f"frequencies: need 0 < start < stop and step > 0, got {start}, {stop}, {step}")
+    if not (stop > start and step > 0):
+        raise ValueError(f"--start {start}, --stop {stop}, --step {step}: need start < stop and step > 0")
     n = round((stop - start) / step) + 1
     return tuple(round(start + i * step, 10) for i in range(n))
 
@@ -624,11 +624,13 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         start = declared[0] if start is None else start
         stop = declared[1] if stop is None else stop
     dwell = Dwell(args.dwell - args.measure, args.measure, args.floor_frequency or None)
+    values = frequency_values(start, stop, args.step)
+    check_sweep_ends(ctx.model, param, values)
     return frequency_response_study(
         ctx.model,
         ctx.params,
         ctx.out,
-        values=frequency_values(start, stop, args.step),
+        values=values,
         param=param,
         dwell=dwell,
         coordinates=ctx.coordinates,
