@@ -603,6 +603,7 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
         (["poincare", "--points", "0"], 2, "points=0"),
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
+        (["poincare", "--points", "1000000000000"], 2, "At most 1.678e+07 samples fit"),  # 2**30 B / (8 x 8 B)
         (["poincare", "--set", "zzz=1"], 2, "unknown parameter 'zzz' for model 'halfcar'. Known parameters: m_b,"),
         (["bifurcation", "--param", "n_f1", "--start", "1", "--stop", "2", "--num", "2"], 2,
          "n_f1 frozen at 1.25 in its generated code (for speed). load_model('halfcar', unfreeze=True) (the command "

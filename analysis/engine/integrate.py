@@ -109,7 +109,7 @@ def _gib(n_bytes: float) -> str:
     return f"{n_bytes / 2**30:.3g} GiB" if n_bytes >= 2**28 else f"{n_bytes / 2**20:.3g} MiB"
 
 
-def check_samples(model: Model, n: int, dt: float, *, note: str = "") -> None:
+def check_samples(model: Model, n: int, dt: float, *, note: str = "", interval: bool = False) -> None:
     """Refuse ``n`` samples of the state (every ``dt`` s) when they would exceed :func:`memory_budget`.
 
     Parameters
@@ -122,6 +122,9 @@ def check_samples(model: Model, n: int, dt: float, *, note: str = "") -> None:
         Their interval [s].
     note : str, optional
         Appended to the message (e.g. where the interval came from).
+    interval : bool, optional
+        The caller chooses the interval (``sample_dt``, ``--dt``): the message says which one
+        fits. Otherwise (strobe samples, one per forcing period) it asks for fewer samples.
 
     Raises
     ------
@@ -134,11 +137,15 @@ def check_samples(model: Model, n: int, dt: float, *, note: str = "") -> None:
         return
     fits = max(2, budget // (model.n_state * 8))
     span = (n - 1) * dt
+    remedy = (
+        f"A sample interval (sample_dt, --dt) of at least {span / (fits - 1):.4g} s fits, or a shorter run"
+        if interval
+        else f"At most {fits:.4g} samples fit: a shorter run or fewer samples (--points, --periods)"
+    )
     raise OutputTooLargeError(
         f"{model.name}: {n:.4g} samples of {model.n_state} states every {dt:.4g} s would take {_gib(size)}, "
         f"above the memory budget of {_gib(budget)} (HALFCAR_MEMORY_BUDGET; it keeps a mistyped parameter or "
-        f"interval from exhausting the machine's memory). A sample interval (sample_dt, --dt) of at least "
-        f"{span / (fits - 1):.4g} s fits, or a shorter run; or raise HALFCAR_MEMORY_BUDGET{note}"
+        f"interval from exhausting the machine's memory). {remedy}; or raise HALFCAR_MEMORY_BUDGET{note}"
     )
 
 
@@ -677,7 +684,7 @@ def simulate(
         raise ValueError(f"t_end={t_end!r} must be greater than t0={t0!r}")
     n = int(np.floor((t_end - t0) / dt * (1 + 1e-12))) + 1
     default = f" (the default sample_dt is T/64 = {dt:.4g} s at T = {period:.4g} s)" if sample_dt is None else ""
-    check_samples(model, n, dt, note=default)
+    check_samples(model, n, dt, note=default, interval=True)
     seg = run_segment(model, w, t0, initial_state(model, y0), t_end, solver, period=period, samples=Grid(t0, dt, n))
     return Trajectory(
         model.state_names,
