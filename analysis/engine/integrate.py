@@ -479,7 +479,10 @@ def _failure(model: Model, status: int, run: Any, segment: Segment, solver: Solv
     if status == 3:
         detail += f" ({run.max_steps} steps)"
     elif status == 5:
-        detail += f" (|y| > {solver.state_bound:g})"
+        detail += (
+            f" (|y| > {solver.state_bound:g} in the state's own unit; a model whose motion is really that large "
+            "needs a larger Solver(state_bound=...))"
+        )
     elif status == 6:
         detail += f" ({solver.max_steps_per_period} steps in one period of {period:.6g} s)"
     return IntegrationError(
