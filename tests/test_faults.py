@@ -515,8 +515,8 @@ def test_a_diverging_point_fails_at_once_under_the_paper_protocol():
 @pytest.mark.parametrize(
     "argv, table, n",
     [
-        (["bifurcation", "--param", "n_f2", "--start", "1.1", "--stop", "2", "--num", "3", "--periods", "20", "--keep", "5"],
-         "lyapunov_n_f2", 3),
+        (["bifurcation", "--set", "A=1e10", "--param", "c_r2u", "--num", "3", "--periods", "20", "--keep", "5"],
+         "lyapunov_c_r2u", 3),
         (["frequency-response", "--set", "A=1e10", "--start", "1", "--stop", "2", "--step", "0.5", "--dwell", "10",
           "--measure", "2"], "frequency_response", 6),
         (["chaos-map", "--set", "A=1e10", "--x-num", "2", "--y-num", "2", "--periods", "20", "--keep", "5"],
