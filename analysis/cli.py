@@ -23,7 +23,6 @@ import argparse
 import contextlib
 import functools
 import logging
-import math
 import os
 import signal
 import sys
@@ -51,6 +50,7 @@ from .paper.report import build_report, require_tables
 from .paper.reproduce import reproduce_paper
 from .studies import STUDIES
 from .studies.base import Context, Study, StudyResult, parse_assignments
+from .studies.options import positive_float, positive_int
 
 LOG = logging.getLogger("analysis.cli")
 
@@ -104,26 +104,6 @@ def _executor(args: argparse.Namespace) -> Iterator[Any]:
             yield executor
     finally:
         client.close()
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not allowed: give a positive integer")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a positive number")
-    return value
 
 
 def prepare_out(out: Path, option: str = "--out") -> Path:
@@ -352,7 +332,7 @@ def add_common(p: argparse.ArgumentParser, study: Study) -> None:
             help="a coordinate to plot and tabulate (repeatable; default: the model's observed coordinates)",
         )
     if study.parallel:
-        p.add_argument("--workers", type=_positive_int, default=None, help="worker processes (default: all cores)")
+        p.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
         p.add_argument(
             "--dask",
             default=None,
@@ -361,7 +341,7 @@ def add_common(p: argparse.ArgumentParser, study: Study) -> None:
         )
         p.add_argument(
             "--dask-timeout",
-            type=_positive_float,
+            type=positive_float,
             default=10.0,
             metavar="SECONDS",
             help="seconds to wait for the Dask scheduler to answer (default 10 s)",
@@ -439,7 +419,7 @@ def _add_paper_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
         "paper", cmd_paper, "every figure and table of the paper into results/paper, then the report", "halfcar paper"
     )
     pa.add_argument("--out", default="results/paper", help="output directory (default: results/paper)")
-    pa.add_argument("--workers", type=_positive_int, default=None, help="worker processes (default: all cores)")
+    pa.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
     rp = add(
         "report",
         cmd_report,

@@ -597,10 +597,6 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
     [
         (["time-history", "--set", "A=1e10", "--discard", "2", "--duration", "1"], 1, "the motion diverges"),
         (["time-history", "--set", "f=1e6"], 2, "above the memory budget"),
-        (["time-history", "--dt", "0", "--discard", "1"], 2, "dt=0.0"),
-        (["time-history", "--dt", "-1", "--discard", "1"], 2, "dt=-1.0"),
-        (["timeseries", "--dt", "0"], 2, "--dt 0.0"),
-        (["poincare", "--points", "0"], 2, "points=0"),
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
         (["poincare", "--points", "1000000000000"], 2, "At most 1.678e+07 samples fit"),  # 2**30 B / (8 x 8 B)
@@ -639,6 +635,29 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         assert cli_main([*argv, *dask, "--set", "A=1e10", "--out", str(tmp_path / "bad"), "--quiet"]) == 1
         assert "2 of 2 points failed" in capsys.readouterr().err
         wait_for(lambda: set(cluster.scheduler.clients) == before, timeout=10.0, what="the client to leave")
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["time-history", "--dt", "0", "--discard", "1"], "argument --dt: 0 is not allowed: give a positive number"),
+        (["time-history", "--dt", "-1"], "argument --dt: -1 is not allowed: give a positive number"),
+        (["time-history", "--duration", "inf"], "argument --duration: inf is not allowed: give a finite number"),
+        (["timeseries", "--dt", "0"], "argument --dt: 0 is not allowed: give a positive number"),
+        (["poincare", "--points", "0"], "argument --points: 0 is not allowed: give a positive integer"),
+        (["poincare", "--points", "x"], "argument --points: 'x' is not an integer"),
+        (["time-history", "--discard", "-1"], "argument --discard: -1 is not allowed: give an integer >= 0"),
+        (["lyapunov", "--periods", "0"], "argument --periods: 0 is not allowed: give a positive integer"),
+        (["bifurcation", "--param", "c_r2u", "--settle", "-1"],
+         "argument --settle: -1 is not allowed: give a distance in (0, 0.001], or 0 for none"),
+        (["chaos-map", "--x-num", "0"], "argument --x-num: 0 is not allowed: give a positive integer"),
+    ],
+)  # fmt: skip
+def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
+    """The command line checks its own options: the message names the option, not the function's parameter."""
+    with pytest.raises(SystemExit) as caught:
+        cli_main(argv)
+    assert caught.value.code == 2 and needle in capsys.readouterr().err
 
 
 def test_spec_file_errors_and_argument_errors(tmp_path, capsys):

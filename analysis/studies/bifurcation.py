@@ -20,11 +20,12 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
-from ..engine.settle import check_settle, measure_window
+from ..engine.settle import CANDIDATE, check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
 from .base import Context, Study, StudyResult, Writer
+from .options import distance_or_zero, positive_int
 from .plotting import label, marker_size, new_figure, robust_limits, save
 
 #: Tolerances of the sweep studies: ten times tighter than the paper's 1e-6; the convergence
@@ -531,14 +532,14 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         help="last value, in --param's unit or in degrees with --degrees (default: the spec's sweep range)",
     )
-    p.add_argument("--num", type=int, default=101, help="number of values, both ends included (default 101)")
+    p.add_argument("--num", type=positive_int, default=101, help="number of values, both ends included (default 101)")
     p.add_argument(
         "--degrees",
         action="store_true",
         help="--start/--stop are in degrees, for an angle in rad (default: in --param's own unit)",
     )
-    p.add_argument("--periods", type=int, default=1440, help="forcing periods per value (default 1440)")
-    p.add_argument("--keep", type=int, default=250, help="last strobe points kept per value (default 250)")
+    p.add_argument("--periods", type=positive_int, default=1440, help="forcing periods per value (default 1440)")
+    p.add_argument("--keep", type=positive_int, default=250, help="last strobe points kept per value (default 250)")
     p.add_argument(
         "--no-lyapunov",
         action="store_true",
@@ -557,7 +558,7 @@ def settle_argument(p: argparse.ArgumentParser) -> None:
     """
     p.add_argument(
         "--settle",
-        type=float,
+        type=distance_or_zero(CANDIDATE),
         default=SETTLE,
         help=(
             "take a stable periodic orbit the transient settles on to this distance, relative to each state's "

@@ -41,6 +41,7 @@ from .bifurcation import (
     short_protocol,
     sweep_values,
 )
+from .options import positive_int
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
@@ -376,10 +377,12 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(f"--{axis}", default=default, help=f"the {axis}-axis parameter (default {default})")
         p.add_argument(f"--{axis}-start", type=float, help="first value (default: the spec's sweep range)")
         p.add_argument(f"--{axis}-stop", type=float, help="last value (default: the spec's sweep range)")
-        p.add_argument(f"--{axis}-num", type=int, default=41, help="number of values, both ends included (default 41)")
+        p.add_argument(
+            f"--{axis}-num", type=positive_int, default=41, help="number of values, both ends included (default 41)"
+        )
         p.add_argument(f"--{axis}-degrees", action="store_true", help="its start/stop are in degrees (an angle in rad)")
-    p.add_argument("--periods", type=int, default=1440, help="forcing periods per point (default 1440)")
-    p.add_argument("--keep", type=int, default=250, help="of which the last are measured (default 250)")
+    p.add_argument("--periods", type=positive_int, default=1440, help="forcing periods per point (default 1440)")
+    p.add_argument("--keep", type=positive_int, default=250, help="of which the last are measured (default 250)")
     settle_argument(p)
 
 

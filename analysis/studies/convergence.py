@@ -41,6 +41,7 @@ from ..engine.model import Model
 from ..engine.solver import Solver
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer, parse_assignments
+from .options import positive_int
 from .plotting import log_ticks, new_figure, save
 
 DOP853_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
@@ -386,7 +387,7 @@ def convergence_study(
 
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--section-periods", type=int, default=1440, help="forcing periods of each section (default 1440)")
-    p.add_argument("--keep", type=int, default=250, help="strobe points kept of each section (default 250)")
+    p.add_argument("--keep", type=positive_int, default=250, help="strobe points kept of each section (default 250)")
     p.add_argument("--lyapunov-periods", type=int, default=1000, help="averaging periods of lambda_1 (default 1000)")
     p.add_argument(
         "--periodic",

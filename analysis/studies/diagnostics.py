@@ -28,6 +28,7 @@ from ..engine.model import Model
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, Column
 from ..engine.workers import process_pool
 from .base import Context, Study, StudyResult, Writer
+from .options import count, positive_float
 from .plotting import log_ticks, new_figure, save
 from .time_history import time_history
 
@@ -519,8 +520,8 @@ def diagnostics_study(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
-    p.add_argument("--dt", type=float, default=0.0043, help="sampling interval in s (default 0.0043 s)")
+    p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
+    p.add_argument("--dt", type=positive_float, default=0.0043, help="sampling interval in s (default 0.0043 s)")
     p.add_argument("--samples", type=int, default=100_000, help="samples per series (default 100000)")
 
 

@@ -15,6 +15,7 @@ from ..engine.model import Model
 from ..engine.orbits import period_of
 from ..engine.solver import Solver
 from .base import Context, Study, StudyResult, Writer
+from .options import count, positive_int
 from .plotting import label, letters, marker_size, panels, save
 
 
@@ -153,8 +154,8 @@ def poincare_study(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
-    p.add_argument("--points", type=int, default=4300, help="strobe points kept (default 4300)")
+    p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
+    p.add_argument("--points", type=positive_int, default=4300, help="strobe points kept (default 4300)")
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:

@@ -15,6 +15,7 @@ from ..engine.model import Model
 from ..engine.solver import Solver
 from ..engine.tables import COMMON, annotate, model_columns
 from .base import Context, Study, StudyResult, Writer
+from .options import count, positive_float
 from .plotting import label, new_figure, save
 
 
@@ -157,9 +158,11 @@ def time_history_study(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--discard", type=int, default=1600, help="forcing cycles discarded (default 1600)")
-    p.add_argument("--duration", type=float, default=10.0, help="seconds recorded (default 10 s)")
-    p.add_argument("--dt", type=float, default=None, help="sampling interval in s (default: forcing period / 50)")
+    p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
+    p.add_argument("--duration", type=positive_float, default=10.0, help="seconds recorded (default 10 s)")
+    p.add_argument(
+        "--dt", type=positive_float, default=None, help="sampling interval in s (default: forcing period / 50)"
+    )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:

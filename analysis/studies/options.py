@@ -1,0 +1,104 @@
+"""Types of command-line options: a bad value is an argparse error that names the option and what it allows."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (``--periods``, ``--points``, ``--num``, ``--workers``).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    int
+        The value.
+    """
+    value = _integer(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: give a positive integer")
+    return value
+
+
+def count(text: str) -> int:
+    """An integer >= 0 (``--discard``).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    int
+        The value.
+    """
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: give an integer >= 0")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (``--duration``, ``--dt``, timeouts).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    value = _number(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a positive number")
+    return value
+
+
+def distance_or_zero(upper: float) -> Callable[[str], float]:
+    """A number in ``[0, upper]`` (``--settle``: 0 turns it off).
+
+    Parameters
+    ----------
+    upper : float
+        The largest value allowed.
+
+    Returns
+    -------
+    callable
+        The argparse type.
+    """
+
+    def parse(text: str) -> float:
+        value = _number(text)
+        if not 0.0 <= value <= upper:
+            raise argparse.ArgumentTypeError(f"{text} is not allowed: give a distance in (0, {upper:g}], or 0 for none")
+        return value
+
+    return parse
+
+
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a finite number")
+    return value
