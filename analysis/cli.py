@@ -165,10 +165,14 @@ def output_lock(out: Path, option: str = "--out") -> Iterator[None]:
 def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: bool) -> int:
     for name in tables:
         if name in result.tables and not quiet:
+            table = result.tables[name]
+            if table.empty:
+                print(f"{name}: no rows")
+                continue
             with pd.option_context(
                 "display.width", 220, "display.max_columns", 30, "display.float_format", "{:.4g}".format
             ):
-                print(result.tables[name].to_string(index=False))
+                print(table.to_string(index=False))
     for path in result.paths:
         LOG.info(f"wrote {path}")
     failed, total = result.failed_points

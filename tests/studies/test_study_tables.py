@@ -173,3 +173,12 @@ def test_a_dwell_shortened_by_the_floor_frequency_is_said(tmp_path, caplog):
             executor=cf.ThreadPoolExecutor(1), progress=False, figure_stem=None,
         )  # fmt: skip
     assert not any("floor frequency" in r.getMessage() for r in caplog.records)
+
+
+def test_an_empty_printed_table_says_so(tmp_path, capsys):
+    """No jumps in a short Duffing sweep: one line, not pandas' 'Empty DataFrame' dump."""
+    from analysis.cli import main as cli_main
+
+    argv = ["frequency-response", "--model", "duffing", "--start", "0.8", "--stop", "0.9", "--step", "0.1"]
+    assert cli_main([*argv, "--dwell", "4", "--measure", "2", "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out == "frequency_response_jumps: no rows\n"
