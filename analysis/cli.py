@@ -38,7 +38,6 @@ import pandas as pd
 
 from derivation import __version__
 
-from .bench import run_bench
 from .engine.build import BuildError, CacheError, CompilerNotFoundError, LockBusy, exclusive_lock
 from .engine.integrate import IntegrationError
 from .engine.model import builtin_models, load_model
@@ -256,6 +255,8 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Benchmarks beside SciPy (and JiTCODE when installed): tables, work-precision plot, ratios."""
+    from .bench import run_bench  # SymPy and the peers' printers: loaded only for the bench
+
     out = prepare_out(Path(args.out))
     with output_lock(out):
         result = run_bench(out, quick=args.quick, standard_map=args.standard_map)

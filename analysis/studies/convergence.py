@@ -33,7 +33,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.stats import wasserstein_distance
 
 from ..engine.integrate import Grid, Segment, initial_state, run_segment
 from ..engine.lyapunov import lyapunov_spectrum
@@ -51,6 +50,13 @@ SINGULAR_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9)
 TSIT5_RTOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 RK4_STEPS = (100, 200, 400, 800, 1600)
 REFERENCE = Solver("dop853", 1e-13, 1e-15)
+
+
+def _wasserstein(a: np.ndarray, b: np.ndarray) -> float:
+    """The 1-D Wasserstein distance of two samples (scipy.stats, about 0.3 s to import: loaded when used)."""
+    from scipy.stats import wasserstein_distance
+
+    return float(wasserstein_distance(a, b))
 
 
 def convergence_columns(model: Model, coordinate: str) -> dict[str, Column]:
@@ -197,7 +203,7 @@ def _references(
     shifted = np.full(model.n_state, 1e-9)
     floor_section = _section(model, p, REFERENCE, n_periods, keep, y0=shifted)[0].samples
     periodic = _section(model, periodic_p, REFERENCE, n_periods, keep)[0].samples if periodic_p else None
-    floor = float(wasserstein_distance(section[:, column], floor_section[:, column]))
+    floor = float(_wasserstein(section[:, column], floor_section[:, column]))
     return {"t10": t10, "section": section, "periodic": periodic, "floor": floor}
 
 
@@ -233,7 +239,7 @@ def _rung(
         "err_t10": float(np.abs(seg10.y - ref["t10"]).max()),
         "section_mean": float(th.mean()),
         "section_std": float(th.std()),
-        "wasserstein_section": float(wasserstein_distance(th, ref["section"][:, column])),
+        "wasserstein_section": float(_wasserstein(th, ref["section"][:, column])),
         "wasserstein_floor": ref["floor"],
         "periodic_max_diff": periodic_diff,
         "lambda1": spectrum.largest,
