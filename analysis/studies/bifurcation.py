@@ -420,8 +420,14 @@ def _lambda_panel(ax: Any, per_value: pd.DataFrame, scale: float) -> None:
 
 
 def _insert_degrees(table: pd.DataFrame) -> None:
-    """Insert ``value_deg`` (the angle ``value`` in degrees) after ``value``, in place."""
-    table.insert(list(table.columns).index("value") + 1, "value_deg", np.degrees(table["value"].to_numpy(float)))
+    """Insert ``value_deg`` (the angle ``value`` in degrees, to 1e-9 degrees) after ``value``, in place.
+
+    The sweep's values in rad are rounded to 12 significant digits
+    (:func:`~analysis.engine.sweeps.linspace`), at most 4e-10 degrees off up to 2 pi: 9 decimals
+    give back a grid of whole degrees exactly (90, not 89.9999999997).
+    """
+    degrees = np.round(np.degrees(table["value"].to_numpy(float)), 9)
+    table.insert(list(table.columns).index("value") + 1, "value_deg", degrees)
 
 
 def _write_tables(

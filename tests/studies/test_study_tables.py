@@ -182,3 +182,19 @@ def test_an_empty_printed_table_says_so(tmp_path, capsys):
     argv = ["frequency-response", "--model", "duffing", "--start", "0.8", "--stop", "0.9", "--step", "0.1"]
     assert cli_main([*argv, "--dwell", "4", "--measure", "2", "--out", str(tmp_path)]) == 0
     assert capsys.readouterr().out == "frequency_response_jumps: no rows\n"
+
+
+def test_an_angle_sweep_in_whole_degrees_tabulates_whole_degrees(tmp_path):
+    import concurrent.futures as cf
+    import math
+
+    from analysis import load_model
+    from analysis.engine.sweeps import linspace
+    from analysis.studies.bifurcation import bifurcation_study
+
+    values = linspace(0.0, 2 * math.pi, 361)[::30]  # 0, 30, ..., 360 degrees, as the CLI spaces them
+    result = bifurcation_study(
+        load_model("halfcar"), None, tmp_path, param="alpha", values=values, periods=4, keep=2, lyapunov=False,
+        degrees=True, executor=cf.ThreadPoolExecutor(1), progress=False,
+    )  # fmt: skip
+    assert sorted(result.tables["lyapunov_alpha"]["value_deg"]) == [30.0 * k for k in range(13)]
