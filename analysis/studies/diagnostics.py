@@ -411,6 +411,7 @@ def _lyapunov_estimates_figure(
     ax, ax2 = grid[0]
     exact = float(table["lambda_exact_bits"].iloc[0])
     shown = [exact]
+    references = 0
     for coord in coords:
         wolf = results[coord]["wolf"]
         history = np.asarray(wolf.history, dtype=float)
@@ -432,6 +433,7 @@ def _lyapunov_estimates_figure(
                 color=line.get_color(),
             )
             shown.append(ref)
+            references += 1
         ros = results[coord]["rosenstein"]
         ax2.plot(
             ros.times,
@@ -450,7 +452,8 @@ def _lyapunov_estimates_figure(
         log_ticks(ax)
     ax.set_xlabel("evolutions")
     ax.set_ylabel("running estimate [bits/s]")
-    ax.set_title(f"Wolf et al.: running estimates (dotted: {reference_name} values)", fontsize=10)
+    dotted = f" (dotted: {reference_name} values)" if references else ""
+    ax.set_title(f"Wolf et al.: running estimates{dotted}", fontsize=10)
     below = {"loc": "upper center", "bbox_to_anchor": (0.5, -0.13), "ncol": 3, "fontsize": 8, "frameon": False}
     ax.legend(**below)
     ax.grid(True, which="both", alpha=0.25)

@@ -119,6 +119,7 @@ def spectrum_figure(history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, t
     ax2.set_xlabel("i")
     ax2.set_ylabel(r"$\lambda_i$ [1/s]")
     ax2.set_xlim(0.5, len(lam) + 1.2)
+    ax2.set_xticks(range(1, len(lam) + 1))  # the index is an integer (a 2-state model got 1.5, 2.5)
     ax2.grid(True, alpha=0.25)
     ax2.set_title("(c) the spectrum (bars ±3 s.e.)", fontsize=10)
     fig.suptitle(title or "Lyapunov spectrum from the variational equations", fontsize=11)
