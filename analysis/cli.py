@@ -221,17 +221,25 @@ def cmd_info(args: argparse.Namespace) -> int:
     p = model.params(parse_assignments(args.set))
     print(f"{model.name}: {model.title}")
     print(f"  compiled-code sha256 {model.code_hash} (generated C, integrators, compiler flags)")
-    state = "as the manifest records" if not model.stale else f"DIFFERS from the manifest's {model.manifest_hash}"
+    if model.origin != "generated":
+        state = f"derived at run time: {model.origin}"
+    elif model.stale:
+        state = f"DIFFERS from generated/manifest.json's {model.manifest_hash}"
+    else:
+        state = "as generated/manifest.json records"
     print(f"  generated-C sha256   {model.source_hash} ({state})")
     print("  states: " + ", ".join(f"{n} [{u}]" for n, u in zip(model.state_names, model.state_units)))
     print(f"  observed: {', '.join(model.observed)}; section coordinate: {model.section_coordinate}")
     print("  parameters:")
+    width = max(map(len, model.parameters), default=0)
     for name, info in model.parameters.items():
         frozen = "  (frozen)" if info.frozen is not None else ""
-        print(f"    {name:<8s} = {p[name]:<12.6g} {info.unit:<8s} {info.description}{frozen}")
+        print(f"    {name:<{width}s} = {p[name]:<12.6g} {info.unit:<8s} {info.description}{frozen}")
     print("  derived:")
-    for name, value in model.derived(p).items():
-        print(f"    {name:<16s} = {value:.6g}")
+    derived = model.derived(p)
+    width = max(map(len, derived), default=0)
+    for name, value in derived.items():
+        print(f"    {name:<{width}s} = {value:.6g}")
     return 0
 
 

@@ -497,7 +497,7 @@ def test_the_code_hash_covers_the_integrators_and_a_stale_manifest_warns(
     monkeypatch.undo()
     assert cli_main(["info", "--model", "duffing"]) == 0
     shown = capsys.readouterr().out
-    assert f"compiled-code sha256 {duffing.code_hash}" in shown and "(as the manifest records)" in shown
+    assert f"compiled-code sha256 {duffing.code_hash}" in shown and "(as generated/manifest.json records)" in shown
 
 
 # -- failing points ------------------------------------------------------------------------
