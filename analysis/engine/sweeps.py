@@ -666,6 +666,8 @@ def _run_independent(
     base = sweep.model.params(sweep.base)
     keys = [f"{i:06d}" for i in range(len(points))]
     todo = [i for i, k in enumerate(keys) if not store.done(k)]
+    if len(todo) < len(points):
+        LOG.info(f"{sweep.name}: resumed: {len(points) - len(todo)} of {len(points)} points from {store.directory}")
     bar = _progress(len(points), sweep.name, progress, initial=len(points) - len(todo))
     if todo:
         pool = executor or default_executor(len(todo))
@@ -694,6 +696,8 @@ def _run_continuation(
     sweep: Continuation, store: PartStore, executor: cf.Executor | None, progress: bool
 ) -> tuple[pd.DataFrame, list[str]]:
     base = sweep.model.params(sweep.base)
+    if store.count():
+        LOG.info(f"{sweep.name}: resumed: {store.count()} of {sweep.n_points} steps from {store.directory}")
     bar = _progress(sweep.n_points, sweep.name, progress, initial=store.count())
     pool = executor or default_executor(len(sweep.branches))
     futures = [

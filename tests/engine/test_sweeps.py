@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import logging
 import os
 import signal
 import subprocess
@@ -92,7 +93,7 @@ def _kill_after(script: str, parts: Path, n_parts: int, timeout: float = 60.0) -
 
 
 @pytest.mark.slow
-def test_a_killed_sweep_resumes_without_recomputing(duffing, tmp_path):
+def test_a_killed_sweep_resumes_without_recomputing(duffing, tmp_path, caplog):
     log = tmp_path / "computed.log"
     protocol = {"periods": 20, "keep": 4, "log": str(log), "sleep": 0.2}
     values = tuple(0.05 + 0.05 * i for i in range(10))
@@ -111,12 +112,14 @@ def test_a_killed_sweep_resumes_without_recomputing(duffing, tmp_path):
     assert 4 <= len(stored) < 10
     done_before = {float(frame["c"].iloc[0]) for frame in stored.values()}
     log.write_text("")
-    resumed = run(
-        section_sweep(duffing, protocol, values),
-        workdir=tmp_path / "work",
-        executor=cf.ProcessPoolExecutor(2),
-        progress=False,
-    )
+    with caplog.at_level(logging.INFO, logger="analysis.sweeps"):
+        resumed = run(
+            section_sweep(duffing, protocol, values),
+            workdir=tmp_path / "work",
+            executor=cf.ProcessPoolExecutor(2),
+            progress=False,
+        )
+    assert any(f"resumed: {len(stored)} of 10 points" in r.getMessage() for r in caplog.records)
     recomputed = {float(line) for line in log.read_text().split()}
     assert not (recomputed & done_before)  # finished points were read back, not recomputed
     assert recomputed | done_before == set(values)
