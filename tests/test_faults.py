@@ -599,6 +599,10 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
         (["time-history", "--set", "f=1e6"], 2, "above the memory budget"),
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
+        (["poincare", "--set", "f=2", "--set", "f=3"], 2, "--set f is given twice: give each parameter once"),
+        (["bifurcation", "--param", "f", "--set", "f=2", "--num", "2"], 2,
+         "--set f=... and a sweep over f: the sweep sets f; drop the --set"),
+        (["chaos-map", "--set", "alpha=1"], 2, "--set alpha=... and a sweep over alpha"),
         (["poincare", "--points", "1000000000000"], 2, "At most 1.678e+07 samples fit"),  # 2**30 B / (8 x 8 B)
         (["poincare", "--set", "zzz=1"], 2, "unknown parameter 'zzz' for model 'halfcar'. Known parameters: m_b,"),
         (["bifurcation", "--param", "n_f1", "--start", "1", "--stop", "2", "--num", "2"], 2,

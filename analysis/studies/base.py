@@ -48,11 +48,33 @@ def parse_assignments(items: Sequence[str], *, option: str = "--set") -> dict[st
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
             raise ValueError(f"{option} expects NAME=VALUE, got {item!r}")
+        if name.strip() in result:
+            raise ValueError(f"{option} {name.strip()} is given twice: give each parameter once")
         try:
             result[name.strip()] = float(value)
         except ValueError:
             raise ValueError(f"{option} {name.strip()}: {value!r} is not a number") from None
     return result
+
+
+def check_not_set(items: Sequence[str], swept: Sequence[str]) -> None:
+    """Refuse ``--set`` of a parameter the study sweeps (the sweep would silently override it).
+
+    Parameters
+    ----------
+    items : sequence of str
+        The ``--set`` items, ``NAME=VALUE``.
+    swept : sequence of str
+        The parameters the study sweeps.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter.
+    """
+    for name in parse_assignments(items):
+        if name in swept:
+            raise ValueError(f"--set {name}=... and a sweep over {name}: the sweep sets {name}; drop the --set")
 
 
 @dataclass

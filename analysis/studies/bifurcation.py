@@ -24,7 +24,7 @@ from ..engine.settle import CANDIDATE, check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
-from .base import Context, Study, StudyResult, Writer
+from .base import Context, Study, StudyResult, Writer, check_not_set
 from .options import distance_or_zero, positive_int
 from .plotting import label, marker_size, new_figure, robust_limits, save
 
@@ -633,6 +633,7 @@ def check_sweep_ends(model: Model, param: str, values: Sequence[float]) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
+    check_not_set(args.set, [args.param])
     values = sweep_values(ctx.model, args.param, args.start, args.stop, args.num, args.degrees)
     return bifurcation_study(
         ctx.model,

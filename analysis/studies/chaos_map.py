@@ -31,7 +31,7 @@ from ..engine.settle import check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
-from .base import Context, Study, StudyResult, Writer
+from .base import Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import (
     SETTLE,
     SETTLED_AT,
@@ -387,6 +387,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
+    check_not_set(args.set, [args.x, args.y])
     for axis in ("x", "y"):
         name = getattr(args, axis)
         if name not in ctx.model.param_names:

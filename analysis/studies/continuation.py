@@ -22,7 +22,7 @@ from ..engine.continuation import SHOOTING, Branch, summary_columns, summary_row
 from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD
 from ..engine.tables import EXACT, SOLVED, Column, find_table, read_table
-from .base import Context, Study, StudyResult, Writer
+from .base import Context, Study, StudyResult, Writer, check_not_set
 from .frequency_response import sweep_seeds
 from .plotting import label, log_ticks, new_figure, panels, save, symbol
 
@@ -380,6 +380,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
     param = args.param or ctx.model.forcing_parameter
     if param is None:
         raise ValueError(f"model {ctx.model.name!r} has no single forcing-frequency parameter: give --param")
+    check_not_set(args.set, [param])
     start, stop = args.start, args.stop
     if start is None or stop is None:
         declared = ctx.model.sweep_range(param)

@@ -27,7 +27,7 @@ from ..engine.model import Model
 from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
-from .base import LOG, Context, Study, StudyResult, Writer
+from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import SWEEP_SOLVER, check_sweep_ends
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
@@ -616,6 +616,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
     param = args.param or ctx.model.forcing_parameter
     if param is None:
         raise ValueError(f"model {ctx.model.name!r} has no single forcing-frequency parameter: give --param")
+    check_not_set(args.set, [param])
     start, stop = args.start, args.stop
     if start is None or stop is None:
         declared = ctx.model.sweep_range(param)
