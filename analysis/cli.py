@@ -11,7 +11,8 @@ One error path (:func:`main`): a user's mistake is one or two lines,
 error (a bad option or parameter, an unknown model, a spec file that does not load), 1 for a
 run that failed (a diverging integration, no compiler, an unwritable directory, a dead worker,
 points of a sweep that failed: their rows are written all the same), 130 after Ctrl-C and 143
-after SIGTERM (the finished points of a sweep are kept and the same command resumes).
+after SIGTERM (the finished points of a sweep are kept and the same command resumes), 141,
+quietly, when the reader of stdout went away (``halfcar info | head``).
 ``--debug`` adds the traceback; anything else is a bug and says where to report it. Messages
 go through :mod:`logging` (``--quiet``: warnings and errors only; ``--verbose``: debug), the
 engine's loggers (``analysis.sweeps``, ``analysis.build``, ...) included.
@@ -24,6 +25,7 @@ import contextlib
 import functools
 import logging
 import os
+import select
 import signal
 import sys
 import tempfile
@@ -597,30 +599,51 @@ def main(argv: Sequence[str] | None = None) -> int:
         kept = "; finished points are kept, the same command resumes" if _is_sweep(args) else ""
         print(f"halfcar {args.command}: {what}{kept}", file=sys.stderr)
         return 143 if terminated else 130
-    except BrokenPipeError:  # the reader of stdout went away (`halfcar info | head`): nothing to report
-        _silence_stdout()
-        return 141
+    except BrokenPipeError as exc:
+        if _stdout_is_broken():  # its reader went away (`halfcar info | head`): nothing to report
+            return 141
+        return _report_error(args, exc)
     except Exception as exc:
-        known = _error_status(exc)
-        if args.debug:
-            traceback.print_exc()
-        if known is None:
-            print(f"halfcar {args.command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
-            print(f"halfcar {args.command}: {REPORT_BUG}", file=sys.stderr)
-            return 1
-        status, message = known
-        print(f"halfcar {args.command}: error: {message}", file=sys.stderr)
-        return status
+        return _report_error(args, exc)
     finally:
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _silence_stdout() -> None:
-    """Point stdout at /dev/null, so that flushing it at exit raises no second BrokenPipeError."""
-    with contextlib.suppress(OSError, ValueError, AttributeError):
+def _report_error(args: argparse.Namespace, exc: Exception) -> int:
+    """One line on stderr for an anticipated error (its exit status), or say it is a bug (exit 1)."""
+    known = _error_status(exc)
+    if args.debug:
+        traceback.print_exc()
+    if known is None:
+        print(f"halfcar {args.command}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"halfcar {args.command}: {REPORT_BUG}", file=sys.stderr)
+        return 1
+    status, message = known
+    print(f"halfcar {args.command}: error: {message}", file=sys.stderr)
+    return status
+
+
+def _stdout_is_broken() -> bool:
+    """Whether stdout's reader is gone; if so, stdout now points at /dev/null (no second error at exit).
+
+    A pipe whose read end is closed polls as an error (POLLERR); where ``select.poll`` is
+    missing, a broken pipe is taken to be stdout's.
+    """
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError, AttributeError):
+        return False
+    if hasattr(select, "poll"):
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        if not any(events & select.POLLERR for _, events in poller.poll(0)):
+            return False
+    with contextlib.suppress(OSError):
         devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    return True
 
 
 def _is_sweep(args: argparse.Namespace) -> bool:

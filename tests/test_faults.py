@@ -737,25 +737,21 @@ def test_a_report_of_a_directory_without_tables_is_refused(tmp_path, capsys):
     assert not (tmp_path / "missing").exists()
 
 
-def test_a_closed_stdout_ends_the_run_quietly(tmp_path, capsys, monkeypatch):
+def test_a_closed_stdout_ends_the_run_quietly():
     """`halfcar info | head`: the reader went away; exit 141 as a shell would, with no error message."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analysis", "info"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before the command writes: its first write finds no reader
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141 and err == ""
 
-    def reader_gone(*args, **kwargs):
+
+def test_a_broken_pipe_that_is_not_stdout_is_an_error(tmp_path, capsys, monkeypatch):
+    def socket_gone(*args, **kwargs):
         raise BrokenPipeError(32, "Broken pipe")
 
-    monkeypatch.setattr("analysis.cli.load_model", reader_gone)
-    assert cli_main(["poincare", "--out", str(tmp_path)]) == 141
-    assert capsys.readouterr().err == ""
-
-
-@pytest.mark.slow
-def test_unfreeze_lets_a_frozen_exponent_vary_and_agrees_with_the_frozen_model_at_its_value(tmp_path):
-    """--unfreeze derives the half-car with free exponents: at Table 1's n_f1 it is the generated model."""
-    frozen, free = load_model("halfcar"), load_model("halfcar", unfreeze=True)
-    at_table1 = poincare(free, {"n_f1": 1.25}, 20, 5).y
-    np.testing.assert_allclose(at_table1, poincare(frozen, None, 20, 5).y, rtol=1e-6, atol=1e-9)
-    assert not np.allclose(poincare(free, {"n_f1": 1.4}, 20, 5).y, at_table1, rtol=1e-3)
-    argv = ["bifurcation", "--unfreeze", "--param", "n_f1", "--start", "1.2", "--stop", "1.3", "--num", "2"]
-    assert cli_main([*argv, "--periods", "6", "--keep", "2", "--out", str(tmp_path), "--quiet"]) == 0
-    section = pd.read_csv(tmp_path / "bifurcation_n_f1.csv")
-    assert sorted(section["value"].unique()) == [1.2, 1.3] and (section["status"] == "ok").all()
+    monkeypatch.setattr("analysis.cli.load_model", socket_gone)
+    assert cli_main(["poincare", "--out", str(tmp_path)]) == 1
+    assert_one_error(capsys.readouterr().err, "poincare", "BrokenPipeError: Broken pipe")

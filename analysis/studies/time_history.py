@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, run_segment
+from ..engine.integrate import Grid, check_samples, run_segment
 from ..engine.model import Model
 from ..engine.solver import Solver
 from ..engine.tables import COMMON, annotate, model_columns
@@ -59,12 +59,13 @@ def time_history(
     step = period / 50 if dt is None else float(dt)
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"dt={dt!r}: the sampling interval must be a positive number of seconds")
+    n = math.floor(duration / step + 1e-9) + 1
+    check_samples(model, n, step, interval=True)  # before the transient is integrated
     t0 = discard_periods * period
     y, h = np.zeros(model.n_state), 0.0
     if t0 > 0:
         seg = run_segment(model, w, 0.0, y, t0, solver, period=period)
         y, h = seg.y, seg.h
-    n = math.floor(duration / step + 1e-9) + 1
     end = t0 + (n - 1) * step if n > 1 else t0 + step
     seg2 = run_segment(model, w, t0, y, end, solver, period=period, samples=Grid(t0, step, n), h=h)
     frame = pd.DataFrame(seg2.samples[:n], columns=list(model.state_names))
