@@ -530,15 +530,17 @@ def _check_inertia_at_rest(spec: ModelSpec, mass_matrix: sp.Matrix, q: list[sp.S
     The integration starts there, and a singular mass matrix has no accelerations: without
     this check the first step fails as a collapsed step size, or the motion "diverges".
     """
-    at_rest = {p.symbol: p.default for p in spec.parameters} | dict.fromkeys(q, 0)
+    values = {p.name: p.default for p in spec.parameters} | {k: float(v) for k, v in spec.frozen.items()}
+    at_rest = {p.symbol: values[p.name] for p in spec.parameters} | dict.fromkeys(q, 0)
     try:
         numeric = np.array(mass_matrix.subs(at_rest).evalf(), dtype=float)
-    except (TypeError, ValueError):  # pragma: no cover - every declared symbol has a value
+    except (TypeError, ValueError):  # an entry that is no number at rest (of time, say): not checked
         return
-    scale = np.abs(numeric).max(initial=0.0)
-    if scale > 0 and np.linalg.cond(numeric) < 1e12:
+    # each coordinate's own inertia scales its row and column: 1e-6 kg beside 1e6 kg is regular
+    diagonal = np.sqrt(np.abs(np.diag(numeric)))
+    without = [c.name for c, d in zip(spec.coordinates, diagonal) if d == 0]
+    if not without and np.linalg.cond(numeric / np.outer(diagonal, diagonal)) < 1e12:
         return
-    without = [c.name for i, c in enumerate(spec.coordinates) if np.abs(numeric[i]).max() <= 1e-12 * scale]
     which = f"coordinate(s) {', '.join(without)} carry no inertia there" if without else "its rows are dependent"
     raise SpecError(
         f"model {spec.name!r}: the mass matrix is singular at rest (coordinates 0, default parameters): {which}. "

@@ -596,7 +596,11 @@ def test_a_chaos_map_on_a_protocol_too_short_warns_naming_the_point(tmp_path):
     "argv, status, needle",
     [
         (["time-history", "--set", "A=1e10", "--discard", "2", "--duration", "1"], 1, "the motion diverges"),
-        (["time-history", "--set", "f=1e6"], 2, "above the memory budget"),
+        (["time-history", "--set", "f=1e6"], 2, "above the memory budget of 1 GiB (HALFCAR_MEMORY_BUDGET; it keeps a "
+         "mistyped parameter or interval from exhausting the machine's memory). A sample interval (sample_dt, --dt) of "
+         "at least"),
+        (["bifurcation", "--param", "m_b", "--start", "10", "--stop", "-10", "--num", "2"], 2,
+         "parameter m_b = -10.0 is not allowed"),  # the last value, not only the first
         (["poincare", "--set", "f=true"], 2, "'true' is not a number"),
         (["poincare", "--model", "no_such_model"], 2, "no model 'no_such_model'"),
         (["poincare", "--set", "f=2", "--set", "f=3"], 2, "--set f is given twice: give each parameter once"),

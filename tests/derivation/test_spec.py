@@ -69,6 +69,21 @@ def test_a_mass_matrix_singular_at_rest_is_an_error_naming_the_coordinate():
     assert derive(spec).mass_matrix.subs(th, 0) == sp.Matrix([[m * length**2]])
 
 
+def test_masses_of_very_different_size_are_not_taken_for_a_singular_mass_matrix():
+    """1e6 kg beside 1e-6 kg: a condition number of 1e12, but each coordinate has its inertia."""
+    import sympy as sp
+
+    spec = ModelSpec("two", spring_units="si")
+    heavy = spec.parameter("m_heavy", 1e6, "kg", "a heavy mass", kind="mass")
+    light = spec.parameter("m_light", 1e-6, "kg", "a light mass", kind="mass")
+    f = spec.parameter("f", 1.0, "Hz", "forcing frequency", kind="frequency")
+    x, y = spec.coordinate("x", "m", "heavy height"), spec.coordinate("y", "m", "light height")
+    spec.point_mass("heavy", heavy, x)
+    spec.point_mass("light", light, y)
+    spec.forcing_period = 1 / f
+    assert derive(spec).mass_matrix == sp.diag(heavy, light)
+
+
 def test_missing_forcing_period_is_an_error():
     spec = oscillator()
     spec.forcing_period = None

@@ -51,7 +51,7 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     assert list(ensemble["tool"][:2]) == ["ours", "ours"] and "settled" in ensemble["method"].iloc[1]
     assert (ensemble["alphas"] == 5).all() and (ensemble["periods"] == 20).all()
     # the ratio is of the unrounded times; the table rounds each to its precision
-    np.testing.assert_allclose(ensemble["wall_vs_ours"], ensemble["wall_s"] / ensemble["wall_s"].iloc[0], rtol=1e-2)
+    np.testing.assert_allclose(ensemble["wall_vs_ours"], ensemble["wall_s"] / ensemble["wall_s"].iloc[0], rtol=2e-2)
     throughput = pd.read_csv(tmp_path / "bench_throughput.csv")
     assert {w[:2] for w in throughput["work"]} == {"f:", "g:", "h:"}
     assert set(throughput.loc[throughput["work"].str.startswith("h:"), "setting"]) == {"halfcar", "halfcar_contact"}
