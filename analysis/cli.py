@@ -219,7 +219,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """Parameters, states and derived quantities of a model."""
-    model = load_model(args.model)
+    model = load_model(args.model, unfreeze=args.unfreeze)
     p = model.params(parse_assignments(args.set))
     print(f"{model.name}: {model.title}")
     print(f"  compiled-code sha256 {model.code_hash} (generated C, integrators, compiler flags)")
@@ -320,15 +320,20 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_common(p: argparse.ArgumentParser, study: Study) -> None:
-    """The options every study takes: model, parameters, output, and (when used) coordinates and workers."""
-    p.add_argument("--model", default="halfcar", help="built-in model name or spec file *.py (default: halfcar)")
+def add_unfreeze(p: argparse.ArgumentParser) -> None:
+    """``--unfreeze``: the model with no frozen parameters (the studies, ``info`` and ``export-fmu``)."""
     p.add_argument(
         "--unfreeze",
         action="store_true",
-        help="a built-in model with no frozen parameters, e.g. the half-car's spring exponents free (derived at "
+        help="the model with no frozen parameters, e.g. the half-car's spring exponents free (derived at "
         "run time; default: as generated)",
     )
+
+
+def add_common(p: argparse.ArgumentParser, study: Study) -> None:
+    """The options every study takes: model, parameters, output, and (when used) coordinates and workers."""
+    p.add_argument("--model", default="halfcar", help="built-in model name or spec file *.py (default: halfcar)")
+    add_unfreeze(p)
     p.add_argument(
         "--set",
         action="append",
@@ -419,6 +424,7 @@ def _add_model_tools(add: Callable[..., argparse.ArgumentParser]) -> None:
     b.add_argument("models", nargs="*", help="model names (default: all built-in models)")
     i = add("info", cmd_info, "show a model's states, parameters and derived quantities", "halfcar info --set f=3.0")
     i.add_argument("--model", default="halfcar", help="built-in model name or spec file *.py (default: halfcar)")
+    add_unfreeze(i)
     i.add_argument(
         "--set",
         action="append",
@@ -469,11 +475,7 @@ def _add_export_fmu(add: Callable[..., argparse.ArgumentParser]) -> None:
         help="declare the switching functions (damper branches, spring zero crossings) as event indicators "
         "(default: none; the vector field is continuous there, see docs/fmu.md)",
     )
-    fm.add_argument(
-        "--unfreeze",
-        action="store_true",
-        help="a built-in model with no frozen parameters (derived at run time, needs SymPy; default: as generated)",
-    )
+    add_unfreeze(fm)
 
 
 def add_run_options(p: argparse.ArgumentParser, default: Any = False) -> None:

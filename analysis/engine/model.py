@@ -658,8 +658,8 @@ def load_model(name: str | Path = "halfcar", *, unfreeze: bool = False) -> Model
         :class:`derivation.spec.ModelSpec` (or a module-level ``SPEC``): the derivation then
         runs in this process.
     unfreeze
-        Derive a variant of a built-in model with no frozen parameters (e.g. the half-car
-        with free spring exponents).
+        Derive a variant with no frozen parameters (e.g. the half-car with free spring
+        exponents); for a spec file, its ``freeze()`` is dropped.
 
     Returns
     -------
@@ -671,7 +671,10 @@ def load_model(name: str | Path = "halfcar", *, unfreeze: bool = False) -> Model
         return _LOADED[key]
     path = Path(str(name))
     if path.suffix == ".py":
-        model = model_from_spec(_spec_from_file(path), origin=str(path))
+        spec = _spec_from_file(path)
+        if unfreeze and spec.frozen:
+            spec.name, spec.frozen = f"{spec.name}_free", {}
+        model = model_from_spec(spec, origin=f"{path} (unfrozen)" if unfreeze else str(path))
     else:
         manifest = _generated_manifest()
         if name not in manifest["models"]:
@@ -703,7 +706,7 @@ def _unfrozen(name: str) -> Model:
     if spec.frozen:
         spec.name = f"{spec.name}_free"
         spec.frozen = {}
-    return model_from_spec(spec, origin=f"{name} (unfrozen, derived at run time)")
+    return model_from_spec(spec, origin=f"{name} (unfrozen)")
 
 
 def model_from_spec(spec: Any, origin: str = "spec") -> Model:

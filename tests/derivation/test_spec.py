@@ -133,3 +133,34 @@ def test_user_spec_file_runs_through_the_whole_pipeline(tmp_path):
     y = np.array([0.02, -0.3])
     expected = [-0.3, (-p["k"] * 0.02 - p["c"] * -0.3) / p["m"]]  # gravity balanced by the preload
     assert model.rhs(0.0, y, p) == pytest.approx(expected, rel=1e-13)
+
+
+def test_unfreeze_drops_a_spec_files_freeze(tmp_path):
+    from analysis import FrozenParameterError
+
+    path = tmp_path / "frozen_spring.py"
+    path.write_text(
+        textwrap.dedent(
+            """
+            import sympy as sp
+            from derivation.spec import ModelSpec
+
+            def spec():
+                s = ModelSpec("frozen_spring", spring_units="si")
+                m = s.parameter("m", 1.0, "kg", "mass", kind="mass")
+                k = s.parameter("k", 10.0, "N/m", "stiffness", kind="stiffness")
+                n = s.parameter("n", 1.5, "1", "exponent", kind="exponent")
+                f = s.parameter("f", 1.0, "Hz", "forcing", kind="frequency")
+                x = s.coordinate("x", "m", "height")
+                s.point_mass("mass", m, x)
+                s.spring("spring", k, n, upper=x, lower=0)
+                s.forcing_period = 1 / f
+                s.freeze(n=sp.Rational(3, 2))
+                return s
+            """
+        )
+    )
+    with pytest.raises(FrozenParameterError, match=r"n frozen at 1\.5"):
+        load_model(path).params(n=2.0)
+    free = load_model(path, unfreeze=True)
+    assert free.params(n=2.0)["n"] == 2.0 and free.name == "frozen_spring_free"
