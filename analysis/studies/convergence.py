@@ -392,9 +392,13 @@ def convergence_study(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--section-periods", type=int, default=1440, help="forcing periods of each section (default 1440)")
+    p.add_argument(
+        "--section-periods", type=positive_int, default=1440, help="forcing periods of each section (default 1440)"
+    )
     p.add_argument("--keep", type=positive_int, default=250, help="strobe points kept of each section (default 250)")
-    p.add_argument("--lyapunov-periods", type=int, default=1000, help="averaging periods of lambda_1 (default 1000)")
+    p.add_argument(
+        "--lyapunov-periods", type=positive_int, default=1000, help="averaging periods of lambda_1 (default 1000)"
+    )
     p.add_argument(
         "--periodic",
         action="append",

@@ -28,7 +28,7 @@ from ..engine.model import Model
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, Column
 from ..engine.workers import process_pool
 from .base import Context, Study, StudyResult, Writer
-from .options import count, positive_float
+from .options import count, positive_float, positive_int
 from .plotting import log_ticks, new_figure, save
 from .time_history import time_history
 
@@ -525,7 +525,7 @@ def diagnostics_study(
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
     p.add_argument("--dt", type=positive_float, default=0.0043, help="sampling interval in s (default 0.0043 s)")
-    p.add_argument("--samples", type=int, default=100_000, help="samples per series (default 100000)")
+    p.add_argument("--samples", type=positive_int, default=100_000, help="samples per series (default 100000)")
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:

@@ -29,6 +29,7 @@ from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import SWEEP_SOLVER, check_sweep_ends
+from .options import positive_float, positive_int
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
 #: The jump rule of :func:`detect_jumps`.
@@ -168,8 +169,8 @@ def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...
     tuple of float
         The values.
     """
-    if not (stop > start and step > 0):
-        raise ValueError(f"--start {start}, --stop {stop}, --step {step}: need start < stop and step > 0")
+    if not (math.isfinite(start) and math.isfinite(stop) and stop > start and step > 0):
+        raise ValueError(f"--start {start}, --stop {stop}, --step {step}: need finite start < stop and step > 0")
     n = round((stop - start) / step) + 1
     return tuple(round(start + i * step, 10) for i in range(n))
 
@@ -598,9 +599,11 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--stop", type=float, default=None, help="last frequency, in --param's unit (default: the spec's sweep range)"
     )
-    p.add_argument("--step", type=float, default=0.01, help="frequency step, in the parameter's unit (default 0.01)")
-    p.add_argument("--dwell", type=int, default=100, help="forcing periods per step (default 100)")
-    p.add_argument("--measure", type=int, default=20, help="of which the last are measured (default 20)")
+    p.add_argument(
+        "--step", type=positive_float, default=0.01, help="frequency step, in the parameter's unit (default 0.01)"
+    )
+    p.add_argument("--dwell", type=positive_int, default=100, help="forcing periods per step (default 100)")
+    p.add_argument("--measure", type=positive_int, default=20, help="of which the last are measured (default 20)")
     p.add_argument(
         "--floor-frequency",
         type=float,

@@ -15,7 +15,7 @@ from ..engine.orbits import protocol_shortfalls
 from ..engine.solver import Solver
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .options import positive_int
+from .options import count, positive_int
 from .plotting import new_figure, save
 
 #: The spectrum table's columns.
@@ -183,7 +183,7 @@ def spectrum_study(
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--transient", type=int, default=400, help="transient forcing periods (default 400)")
+    p.add_argument("--transient", type=count, default=400, help="transient forcing periods (default 400)")
     p.add_argument("--periods", type=positive_int, default=2000, help="averaging forcing periods (default 2000)")
 
 
