@@ -681,10 +681,7 @@ def simulate(
     dt = period / 64 if sample_dt is None else float(sample_dt)
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"sample_dt={sample_dt!r}: must be finite and > 0")
-    if not (np.isfinite(t0) and np.isfinite(t_end)):
-        raise ValueError(f"t0={t0!r} and t_end={t_end!r}: must be finite times in seconds")
-    if not t_end > t0:
-        raise ValueError(f"t_end={t_end!r} must be greater than t0={t0!r}")
+    _check_interval(t0, t_end)
     n = int(np.floor((t_end - t0) / dt * (1 + 1e-12))) + 1
     default = f" (the default sample_dt is T/64 = {dt:.4g} s at T = {period:.4g} s)" if sample_dt is None else ""
     check_samples(model, n, dt, note=default, interval=True)

@@ -22,7 +22,7 @@ import pandas as pd
 from derivation import __version__
 
 from ..engine.model import Model, load_model
-from ..engine.tables import find_table, read_sidecar, read_table
+from ..engine.tables import FORMATS, find_table, read_sidecar, read_table
 from .claims import (
     NOT,
     PARTLY,
@@ -163,7 +163,7 @@ def require_tables(out: Path) -> None:
     """
     if not out.is_dir():
         raise FileNotFoundError(f"no directory {out}: run `halfcar paper --out {out}` first")
-    if not (out / "run.json").exists() and not any(out.glob("*.csv")) and not any(out.glob("*.parquet")):
+    if not (out / "run.json").exists() and not any(any(out.glob(f"*.{fmt}")) for fmt in FORMATS):
         raise ValueError(f"{out} holds no tables of `halfcar paper`: run `halfcar paper --out {out}` first")
 
 

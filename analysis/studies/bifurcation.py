@@ -509,10 +509,10 @@ def bifurcation_study(
         name=name,
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
-    frame = writer.run(sweep, executor=executor, progress=progress)
     short = short_protocol(model, sweep.base, [{param: v} for v in values], periods=periods, keep=keep)
     if short:
-        writer.warn(short)
+        writer.warn(short)  # before the sweep, which may take hours
+    frame = writer.run(sweep, executor=executor, progress=progress)
     section, per_value = _write_tables(writer, model, sweep, frame, param, lyapunov=lyapunov, degrees=degrees)
     chosen = model.select(coordinates) if coordinates else (model.section_coordinate,)
     path = writer.out / (figure_stem or sweep.name)

@@ -347,11 +347,11 @@ def chaos_map_study(
         model, params, x, x_values, y, y_values, periods=periods, keep=keep, solver=solver, settle=settle, name=name
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
-    table = writer.run(sweep, executor=executor, progress=progress)
     grid = [{x: xv, y: yv} for xv in x_values for yv in y_values]
     short = short_protocol(model, sweep.base, grid, periods=periods, keep=keep)
     if short:
-        writer.warn(short)
+        writer.warn(short)  # before the map, which may take hours
+    table = writer.run(sweep, executor=executor, progress=progress)
     measured = [
         "lambda1",
         "lambda1_stderr",
