@@ -51,6 +51,12 @@ MIN_WAIT = 20
 MAX_PERIOD = 1000
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
+#: lambda_1 leaves out the first ``keep // ALIGN_SHARE`` periods of the window (at least one):
+#: its tangent vector starts as a unit displacement of the first state, in the mixed units of the
+#: state, and its stretch over the first periods is that of the start vector turning into the
+#: flow's leading direction, not a growth rate (on the half-car about 2.8 nats in the first
+#: period: +0.04 1/s over the 250 periods of the paper's window, enough to call orbits chaotic).
+ALIGN_SHARE = 10
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
 #: applies the same Jacobians hundreds of times, so their error adds up coherently where the
 #: integrated window's errors vary from period to period.
@@ -118,7 +124,10 @@ class Window:
     orbit: Orbit | None
 
     def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
-        """lambda_1 over the window and its batch-means standard error [1/s].
+        """lambda_1 over the window after its alignment periods, and its batch-means standard error [1/s].
+
+        The first :func:`alignment_periods` periods of the window turn the tangent vector into
+        the flow's leading direction; their stretch is left out (:data:`ALIGN_SHARE`).
 
         Parameters
         ----------
@@ -139,8 +148,28 @@ class Window:
         """
         if self.history is None:
             raise ValueError("the window carried no tangent vector (lyapunov=False): no lambda_1")
-        stderr = batch_stderr(self.history[:, 0], self.history[:, 1:], n_blocks)[0]
-        return self.log_r / (len(self.samples) * period), float(stderr)
+        keep = len(self.samples)
+        align = min(alignment_periods(keep), len(self.history))
+        rows = self.history[align - 1 :] if align else self.history
+        aligned = float(self.history[align - 1, 1]) if align else 0.0
+        stderr = batch_stderr(rows[:, 0], rows[:, 1:], n_blocks)[0]
+        return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
+
+
+def alignment_periods(keep: int) -> int:
+    """The periods at the start of a window of ``keep`` that lambda_1 leaves out (0 for a window of 1).
+
+    Parameters
+    ----------
+    keep : int
+        The window's periods.
+
+    Returns
+    -------
+    int
+        ``max(1, keep // ALIGN_SHARE)``, or 0 when ``keep < 2``.
+    """
+    return 0 if keep < 2 else max(1, keep // ALIGN_SHARE)
 
 
 def measure_window(

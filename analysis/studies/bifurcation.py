@@ -62,7 +62,8 @@ def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
         "value_deg": Column("deg", f"the value of {param} in degrees", 12, param),
         "lambda1": Column(
             "1/s",
-            "largest Lyapunov exponent over the kept strobe window (one tangent vector, renormalised every period)",
+            "largest Lyapunov exponent over the kept strobe window after its first tenth, in which the tangent vector "
+            "(renormalised every period) aligns with the flow",
             ESTIMATE,
             "λ₁",
         ),

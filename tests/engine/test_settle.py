@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from analysis import load_model
 from analysis.engine.integrate import Grid, run_segment
-from analysis.engine.lyapunov import batch_stderr
+from analysis.engine.lyapunov import batch_stderr, lyapunov_spectrum
 from analysis.engine.orbits import period_of
 from analysis.engine.settle import measure_window
 from analysis.engine.solver import Solver
@@ -43,6 +45,34 @@ def test_linear_oscillator_settles_on_its_closed_form_orbit(models):
     assert np.allclose(window.samples, expected, rtol=0, atol=1e-6 * amplitude)
     assert window.maxabs[0] == pytest.approx(amplitude, rel=1 - math.cos(math.pi / 16))
     assert window.log_r / (100 * period) == pytest.approx(-c / 2, abs=2e-3)
+
+
+def test_lambda1_leaves_out_the_tangent_vectors_alignment():
+    """docs/examples/oscillator.py: one degree of freedom whose Floquet multipliers on its periodic
+    orbit are a complex pair, so lambda_1 = lambda_2 = -c / (2 m) = -1 1/s exactly. Its natural
+    frequency is 20 rad/s: the window's start vector, a unit displacement, stretches about 20-fold
+    into its first velocity, which the estimate over the whole window took for growth (-0.60
+    over 20 periods)."""
+    model = load_model(Path(__file__).resolve().parents[2] / "docs" / "examples" / "oscillator.py")
+    p = model.params(c=2.0)
+    period = model.forcing_period(p)
+    for settle in (None, SETTLE):
+        short = measure_window(model, p, SWEEP_SOLVER, periods=200, keep=20, settle=settle)
+        assert short.lambda1(period)[0] == pytest.approx(-1.0, abs=0.08), settle
+        long = measure_window(model, p, SWEEP_SOLVER, periods=2200, keep=2000, settle=settle)
+        assert long.lambda1(period)[0] == pytest.approx(-1.0, abs=2e-3), settle
+
+
+@pytest.mark.slow
+def test_lambda1_of_a_periodic_halfcar_window_agrees_with_the_spectrum(halfcar):
+    """At alpha = 180 degrees the half-car is periodic: the paper's 250-period window and 4000 periods
+    of the variational equations after the same transient agree within the window's 3 standard
+    errors (before the alignment was left out: -0.018 against -0.064 1/s)."""
+    p = halfcar.params(alpha=math.pi)
+    spectrum = lyapunov_spectrum(halfcar, p, n_transient_periods=1190, n_periods=4000, solver=SWEEP_SOLVER)
+    for settle in (None, SETTLE):
+        lam, stderr = _window(halfcar, p, settle).lambda1(halfcar.forcing_period(p))
+        assert abs(lam - spectrum.exponents[0]) < 3 * stderr + 3 * spectrum.stderr[0], settle
 
 
 @pytest.mark.parametrize(
