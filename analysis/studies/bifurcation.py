@@ -3,7 +3,8 @@
 For every value of the parameter the model is integrated from zero initial conditions for
 ``periods`` forcing periods and the last ``keep`` strobe states are kept (the paper's Figs.
 4-6: 1440 and 250). The largest Lyapunov exponent of the same kept window rides along (one
-tangent vector on the same trajectory), and the motion of each value is classified as
+tangent vector on the same trajectory; its first tenth, in which the vector aligns with the
+flow, is left out: :data:`analysis.engine.settle.ALIGN_SHARE`), and the motion of each value is classified as
 period-n, chaotic (lambda_1 above three standard errors) or unresolved.
 """
 
