@@ -51,12 +51,13 @@ MIN_WAIT = 20
 MAX_PERIOD = 1000
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
-#: lambda_1 leaves out the first ``keep // ALIGN_SHARE`` periods of the window (at least one):
-#: its tangent vector starts as a unit displacement of the first state, in the mixed units of the
-#: state, and its stretch over the first periods is that of the start vector turning into the
-#: flow's leading direction, not a growth rate (on the half-car about 2.8 nats in the first
-#: period: +0.04 1/s over the 250 periods of the paper's window, enough to call orbits chaotic).
-ALIGN_SHARE = 10
+#: lambda_1 leaves out the first ``ALIGN_PERIODS`` periods of the window: its tangent vector
+#: starts as a unit displacement of the first state, in the mixed units of the state, and its
+#: stretch over the first period is that of the start vector turning into the flow, not a growth
+#: rate (on the half-car about 2.8 nats: +0.04 1/s over the 250 periods of the paper's window,
+#: enough to call periodic orbits chaotic). Leaving out more (5 to 100 periods) moved lambda_1
+#: by less than its standard error where it was measured (docs/methods.md).
+ALIGN_PERIODS = 1
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
 #: applies the same Jacobians hundreds of times, so their error adds up coherently where the
 #: integrated window's errors vary from period to period.
@@ -124,10 +125,11 @@ class Window:
     orbit: Orbit | None
 
     def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
-        """lambda_1 over the window after its alignment periods, and its batch-means standard error [1/s].
+        """lambda_1 over the window after its alignment period, and its batch-means standard error [1/s].
 
         The first :func:`alignment_periods` periods of the window turn the tangent vector into
-        the flow's leading direction; their stretch is left out (:data:`ALIGN_SHARE`).
+        the flow; their stretch is left out (:data:`ALIGN_PERIODS`), and the standard error's
+        blocks start after them too.
 
         Parameters
         ----------
@@ -167,9 +169,9 @@ def alignment_periods(keep: int) -> int:
     Returns
     -------
     int
-        ``max(1, keep // ALIGN_SHARE)``, or 0 when ``keep < 2``.
+        :data:`ALIGN_PERIODS`, or 0 when ``keep`` is not longer than that.
     """
-    return 0 if keep < 2 else max(1, keep // ALIGN_SHARE)
+    return ALIGN_PERIODS if keep > ALIGN_PERIODS else 0
 
 
 def measure_window(

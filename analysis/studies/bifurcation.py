@@ -3,8 +3,8 @@
 For every value of the parameter the model is integrated from zero initial conditions for
 ``periods`` forcing periods and the last ``keep`` strobe states are kept (the paper's Figs.
 4-6: 1440 and 250). The largest Lyapunov exponent of the same kept window rides along (one
-tangent vector on the same trajectory; its first tenth, in which the vector aligns with the
-flow, is left out: :data:`analysis.engine.settle.ALIGN_SHARE`), and the motion of each value is classified as
+tangent vector on the same trajectory; its first period, in which the vector turns into the
+flow, is left out: :data:`analysis.engine.settle.ALIGN_PERIODS`), and the motion of each value is classified as
 period-n, chaotic (lambda_1 above three standard errors) or unresolved.
 """
 
@@ -63,8 +63,8 @@ def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
         "value_deg": Column("deg", f"the value of {param} in degrees", 12, param),
         "lambda1": Column(
             "1/s",
-            "largest Lyapunov exponent over the kept strobe window after its first tenth, in which the tangent vector "
-            "(renormalised every period) aligns with the flow",
+            "largest Lyapunov exponent over the kept strobe window after its first period, in which the tangent "
+            "vector (renormalised every period) turns into the flow",
             ESTIMATE,
             "λ₁",
         ),
