@@ -363,7 +363,7 @@ def claim_windows_and_crises(
         findings.append(
             f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg: {len(chaotic)} chaotic values, {len(windows)} periodic windows inside the chaotic range"
             + (
-                " (" + ", ".join(f"{w[0]} at {np.degrees(part['value'][w[1]]):.0f}" for w in windows[:3]) + ")"
+                " (" + ", ".join(f"{w[0]} at {np.degrees(part['value'][w[1]]):.0f} deg" for w in windows[:3]) + ")"
                 if windows
                 else ""
             )

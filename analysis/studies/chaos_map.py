@@ -239,7 +239,7 @@ def chaos_map_figure(
     failed = table[table["status"] != "ok"]
     if len(failed):
         ax.plot(failed[x] * sx, failed[y] * sy, "x", color="k", ms=3, label="failed point")
-    fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: chaotic, blue: periodic or quasi-periodic)")
+    fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: > 0, blue: < 0; chaotic: > 3 standard errors)")
     _label_periods(ax, xs * sx, ys * sy, orbit)
     _draw_marks(ax, marks, sx, sy)
     if marks or len(failed):
