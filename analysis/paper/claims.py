@@ -324,15 +324,54 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     )
 
 
+def _count(n: int, noun: str, plural: str | None = None) -> str:
+    return f"{n} {noun if n == 1 else (plural or noun + 's')}"
+
+
+def _step(values: np.ndarray) -> float:
+    return float(np.median(np.diff(np.sort(values)))) if len(values) > 1 else math.inf
+
+
+def _degrees(radians: float) -> str:
+    return f"{round(float(np.degrees(radians)), 2):g}"
+
+
+def _finest_covering(tables: Sequence[pd.DataFrame], lo: float, hi: float) -> pd.DataFrame:
+    """The table with the finest alpha step among those that span [lo, hi]; else the first table."""
+    covering = [t for t in tables if t["value"].min() <= lo + 1e-9 and t["value"].max() >= hi - 1e-9]
+    return min(covering, key=lambda t: _step(t["value"].to_numpy())) if covering else tables[0]
+
+
+def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[str, int, int]], list[float]]:
+    """The chaotic rows, the periodic windows between chaotic rows, and the crises' alphas [deg]."""
+    motion = part["motion"].tolist()
+    chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
+    windows = [
+        r for r in _runs(motion) if r[0].startswith("period-") and chaotic and chaotic[0] < r[1] and r[2] < chaotic[-1]
+    ]
+    spread = part["section_spread"].to_numpy()
+    crises = [
+        float(np.degrees(part["value"].iloc[i + 1]))
+        for i in range(len(part) - 1)
+        if (motion[i] == "chaotic" or motion[i + 1] == "chaotic")
+        and max(spread[i], spread[i + 1]) > 2 * max(min(spread[i], spread[i + 1]), 1e-12)
+    ]
+    return chaotic, windows, crises
+
+
 def claim_windows_and_crises(
-    per_value: pd.DataFrame, ranges: Sequence[tuple[float, float]] = PAPER.window_ranges_rad
+    tables: Sequence[pd.DataFrame], ranges: Sequence[tuple[float, float]] = PAPER.window_ranges_rad
 ) -> Claim:
     """Figs. 5-6: period windows and crises in the paper's alpha ranges.
 
+    Each range is read from the table with the finest alpha step that spans it (Fig. 6's
+    enlargement where there is one, else Fig. 5's diagram).
+
     Parameters
     ----------
-    per_value : pandas.DataFrame
-        One row per alpha value with ``motion`` and ``section_spread``.
+    tables : sequence of pandas.DataFrame
+        Alpha sweeps, each with one row per alpha value with ``motion`` and ``section_spread``;
+        the first is the fallback for a range that no table spans.
     ranges : sequence of (float, float), optional
         The alpha ranges [rad].
 
@@ -343,31 +382,18 @@ def claim_windows_and_crises(
     """
     findings, verdicts = [], []
     for lo, hi in ranges:
-        part = per_value[(per_value["value"] > lo - 1e-9) & (per_value["value"] < hi + 1e-9)].reset_index(drop=True)
-        motion = part["motion"].tolist()
-        chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
-        windows = [
-            r
-            for r in _runs(motion)
-            if r[0].startswith("period-") and chaotic and chaotic[0] < r[1] and r[2] < chaotic[-1]
-        ]
-        spread = part["section_spread"].to_numpy()
-        crises = [
-            float(np.degrees(part["value"].iloc[i + 1]))
-            for i in range(len(part) - 1)
-            if (motion[i] == "chaotic" or motion[i + 1] == "chaotic")
-            and max(spread[i], spread[i + 1]) > 2 * max(min(spread[i], spread[i + 1]), 1e-12)
-        ]
+        table = _finest_covering(tables, lo, hi)
+        part = table[(table["value"] > lo - 1e-9) & (table["value"] < hi + 1e-9)].reset_index(drop=True)
+        chaotic, windows, crises = _windows_and_crises_in(part)
         ok = bool(chaotic) and bool(windows) and bool(crises)
         verdicts.append(REPRODUCED if ok else (PARTLY if chaotic else NOT))
+        shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in windows[:3])
         findings.append(
-            f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg: {len(chaotic)} chaotic values, {len(windows)} periodic windows inside the chaotic range"
-            + (
-                " (" + ", ".join(f"{w[0]} at {np.degrees(part['value'][w[1]]):.0f} deg" for w in windows[:3]) + ")"
-                if windows
-                else ""
-            )
-            + f", {len(crises)} abrupt changes of the attractor's size at chaotic values"
+            f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
+            f"{_count(len(chaotic), 'chaotic value')}, "
+            f"{_count(len(windows), 'periodic window')} inside the chaotic range"
+            + (f" ({shown})" if windows else "")
+            + f", {_count(len(crises), 'abrupt change')} of the attractor's size at chaotic values"
         )
     order = [REPRODUCED, PARTLY, NOT]
     return Claim(
@@ -375,6 +401,7 @@ def claim_windows_and_crises(
         '"These bifurcation diagrams exhibit period windows and crisis as the time delay alpha is around 0 < alpha < pi/3 and 1.6 pi < alpha < 2 pi."',
         "; ".join(findings),
         max(verdicts, key=order.index),
+        "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
         "reproduced if each range holds chaotic values, a periodic window between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one of them chaotic)",
     )
 

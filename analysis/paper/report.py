@@ -141,7 +141,8 @@ def gather_claims(out: Path) -> list[Claim]:
         claims.append(claim_damping_sensitivity(c_r2u))
     alpha = _read(out, "lyapunov_alpha")
     if alpha is not None:
-        claims.append(claim_windows_and_crises(alpha))
+        enlargements = [_read(out, f"lyapunov_alpha_fig6{letter}") for letter in "ab"]
+        claims.append(claim_windows_and_crises([alpha] + [t for t in enlargements if t is not None]))
     ts = _read(out, "timeseries_table")
     if ts is not None:
         claims += [claim_d2(ts), claim_lambda(ts)]

@@ -90,11 +90,30 @@ def test_windows_and_crises_rule():
     spreads = np.ones(len(alpha))
     spreads[[1, 14]] = 5.0  # the attractor's size jumps: a crisis in each range
     good = per_value(motions, spreads, alpha)
-    assert r.claim_windows_and_crises(good).verdict == r.REPRODUCED
+    assert r.claim_windows_and_crises([good]).verdict == r.REPRODUCED
     no_windows = per_value(["chaotic"] * len(alpha), spreads, alpha)
-    assert r.claim_windows_and_crises(no_windows).verdict == r.PARTLY
+    assert r.claim_windows_and_crises([no_windows]).verdict == r.PARTLY
     periodic = per_value(["period-1"] * len(alpha), spreads, alpha)
-    assert r.claim_windows_and_crises(periodic).verdict == r.NOT
+    assert r.claim_windows_and_crises([periodic]).verdict == r.NOT
+
+
+def test_windows_and_crises_read_each_range_from_the_finest_sweep_that_spans_it():
+    coarse = np.radians(np.arange(0, 361, 5))
+    no_windows = per_value(["chaotic"] * len(coarse), np.where(np.arange(len(coarse)) % 7, 1.0, 5.0), coarse)
+    fine = np.radians(np.arange(0, 60.1, 2.5))  # spans the first range only
+    motions = ["chaotic"] * len(fine)
+    motions[5] = "period-3"
+    spreads = np.ones(len(fine))
+    spreads[2] = 5.0
+    enlargement = per_value(motions, spreads, fine)
+    claim = r.claim_windows_and_crises([no_windows, enlargement])
+    first, second = claim.ours.split("; ")
+    assert first.startswith("0-60 deg in 2.5 deg steps: 24 chaotic values, 1 periodic window inside")
+    assert "period-3 at 12.5 deg" in first
+    assert second.startswith("288-360 deg in 5 deg steps: 15 chaotic values, 0 periodic windows")
+    assert claim.verdict == r.PARTLY  # the second range, read from the coarse sweep, has no window
+    partial = per_value(["chaotic"] * 3, np.ones(3), np.radians([10.0, 20.0, 30.0]))  # spans neither range
+    assert r.claim_windows_and_crises([no_windows, partial]).ours == r.claim_windows_and_crises([no_windows]).ours
 
 
 def ts_table(d2, wolf):
