@@ -27,7 +27,7 @@ from ..engine.workers import gather, run_beside
 from ..studies.base import StudyResult, Writer
 from ..studies.bifurcation import SWEEP_SOLVER
 from ..studies.convergence import convergence_study
-from ..studies.plotting import new_figure, save
+from ..studies.plotting import new_figure, save, symbol
 from . import constants as C
 from .protocols import chaotic_point_studies, continuation_over_figure3, figure3, figure5
 
@@ -111,8 +111,11 @@ def _wrapped(theta: np.ndarray) -> np.ndarray:
     return np.angle(np.exp(1j * np.asarray(theta, dtype=float)))
 
 
-def fig3_comparison(bilateral: pd.DataFrame, contact: pd.DataFrame, stem: Path) -> list[Path]:
+def fig3_comparison(bilateral: pd.DataFrame, contact: pd.DataFrame, stem: Path, units: Mapping[str, str]) -> list[Path]:
     """Fig. 3 of both models: max ``|x|`` against f, up and down, bilateral above, unilateral below.
+
+    In the pitch panels a dotted line marks ``|theta| = pi``: above it the body has turned over
+    (theta is the continuous angle, so its maximum counts the turns).
 
     Parameters
     ----------
@@ -120,6 +123,8 @@ def fig3_comparison(bilateral: pd.DataFrame, contact: pd.DataFrame, stem: Path) 
         The two frequency-response tables.
     stem : pathlib.Path
         Where to save.
+    units : mapping of str to str
+        Each coordinate's unit, for the axis labels.
 
     Returns
     -------
@@ -136,8 +141,18 @@ def fig3_comparison(bilateral: pd.DataFrame, contact: pd.DataFrame, stem: Path) 
                 g = ok[(ok["sweep"] == sweep) & (ok["coordinate"] == coord)]
                 ax.plot(g["f"], g["max_abs"], style, color=color, lw=1.0, label=f"f {sweep}")
             ax.set_yscale("log")
-            ax.set_title(f"{name}: max |{coord}|", fontsize=9)
+            ax.set_title(name, fontsize=9)
+            ax.set_ylabel(f"max |{symbol(coord)}| [{units[coord]}]")
             ax.grid(True, which="both", alpha=0.25)
+            if coord == C.PITCH_COORDINATE and ok["max_abs"][ok["coordinate"] == coord].max() > np.pi:
+                ax.axhline(np.pi, color="k", ls=":", lw=0.8)
+                ax.annotate(
+                    r"$|\theta| = \pi$: above it the body has turned over",
+                    (0.02, np.pi),
+                    xycoords=("axes fraction", "data"),
+                    va="bottom",
+                    fontsize=8,
+                )
     for ax in axes[1]:
         ax.set_xlabel("forcing frequency f [Hz]")
     axes[0, 0].legend(fontsize=8)
@@ -266,7 +281,8 @@ def reproduce_contact(
     results = [fig3, fig5, *chaotic, continuation, validity, convergence]
     writer = Writer("contact_comparison", model, base, out)
     b3, b5 = bilateral["frequency_response"], bilateral["bifurcation_alpha"]
-    writer.figure(fig3_comparison(b3.data["table"], fig3.data["table"], out / "contact_fig3_comparison"))
+    units = {coord: model.unit(coord) for coord in C.COORDINATES}
+    writer.figure(fig3_comparison(b3.data["table"], fig3.data["table"], out / "contact_fig3_comparison", units))
     writer.figure(
         fig5_comparison(
             (b5.data["section"], b5.data["per_value"]),

@@ -18,7 +18,7 @@ from .claims import Claim
 from .document import Block
 
 CONTACT_CAPTIONS = {
-    "contact_fig3_comparison": "Fig. 3's protocol in both models: max |x| with f swept up (solid) and down (dashed); above the paper's bilateral model, below the car with unilateral tyres and travel stops.",
+    "contact_fig3_comparison": "Fig. 3's protocol in both models: max |x| with f swept up (solid) and down (dashed); above the paper's bilateral model, below the car with unilateral tyres and travel stops. theta is the continuous pitch angle: above the dotted line |theta| = pi the body has turned over.",
     "contact_fig5_comparison": "Fig. 5's protocol in both models: theta at the section (wrapped into (-pi, pi], since the unilateral car turns over) and lambda_1 with three standard errors.",
     "contact/fig7_time_history": "Fig. 7's protocol (f = 3.6 Hz, alpha = pi/9, after {discard_periods} cycles) for the car that can leave the road.",
     "contact/fig8_poincare_map": "Fig. 8's protocol for the car that can leave the road.",
