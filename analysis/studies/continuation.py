@@ -95,7 +95,8 @@ def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 
     Returns
     -------
     pandas.DataFrame
-        One row per jump (sweep, frequencies, coordinates) with the bifurcation that explains it, or "none within ...".
+        One row per jump (sweep, frequencies, coordinates) with the bifurcation that explains it, or "none within ...";
+        the sweeps in their order, each sweep's jumps in the order the sweep meets them.
     """
     bif = table[table["bifurcation"].fillna("") != ""]  # read back from CSV, an empty label is NaN
     rows = []
@@ -117,7 +118,12 @@ def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 
             best = near.iloc[int(np.argmin(np.abs(near["value"].to_numpy() - mid)))]
             row.update({"bifurcation": best["bifurcation"], "bifurcation_f": best["value"], "branch": best["branch"]})
         rows.append(row)
-    return pd.DataFrame(rows)
+    labelled = pd.DataFrame(rows)
+    if labelled.empty:
+        return labelled
+    sweep_order = labelled["sweep"].map({name: i for i, name in enumerate(dict.fromkeys(labelled["sweep"]))})
+    along_the_sweep = labelled["f_before"] * np.sign(labelled["f_after"] - labelled["f_before"])
+    return labelled.iloc[np.lexsort((along_the_sweep, sweep_order))].reset_index(drop=True)
 
 
 def continuation_figure(

@@ -11,6 +11,7 @@ import pytest
 from analysis import load_model
 from analysis.cli import main as cli_main
 from analysis.studies.bifurcation import split_bifurcation
+from analysis.studies.continuation import label_jumps
 from analysis.studies.frequency_response import detect_jumps
 
 
@@ -57,6 +58,41 @@ def test_jump_detection_finds_nothing_in_a_smooth_curve():
 
 
 @pytest.mark.slow
+def test_each_jump_gets_the_nearest_bifurcation_within_tolerance_in_the_order_the_sweep_meets_it():
+    jumps = pd.DataFrame(
+        [  # per coordinate, as the frequency response writes them: not in the order of f
+            ("up", 4.90, 4.91, "x_b"),
+            ("up", 3.78, 3.79, "x_b"),
+            ("up", 3.78, 3.79, "theta"),
+            ("down", 2.30, 2.29, "x_b"),
+            ("down", 3.81, 3.80, "theta"),
+        ],
+        columns=["sweep", "f_before", "f_after", "coordinate"],
+    )
+    branches = pd.DataFrame(
+        {
+            "value": [3.70, 3.787, 3.80, 2.2955],
+            "bifurcation": ["", "fold", "period-doubling", "period-doubling"],
+            "branch": ["P1", "P1", "P2", "P1"],
+        }
+    )
+    labelled = label_jumps(jumps, branches, tolerance=0.02, unit="Hz")
+    assert labelled[["sweep", "f_before"]].values.tolist() == [
+        ["up", 3.78],
+        ["up", 4.90],
+        ["down", 3.81],
+        ["down", 2.30],
+    ]
+    assert labelled["coordinates"].tolist()[0] == "x_b theta"
+    assert labelled["bifurcation"].tolist()[:1] + labelled["bifurcation"].tolist()[2:] == [
+        "fold",
+        "period-doubling",  # 3.80 lies in [3.80, 3.81]; the fold at 3.787 is farther from the jump's middle
+        "period-doubling",
+    ]
+    assert labelled["bifurcation"][1] == "none within 0.02 Hz (non-periodic motion involved)"
+    assert np.isnan(labelled["bifurcation_f"][1])
+
+
 def test_cli_end_to_end_on_short_protocols(tmp_path):
     out = tmp_path / "out"
     assert (
