@@ -792,16 +792,21 @@ class ModelSpec:
         return exc.height
 
     def force(self, name: str, amplitude: sp.Expr, waveform: sp.Expr, *, height: sp.Expr) -> None:
-        """Add an external force ``amplitude * waveform(t)`` acting upward at ``height``.
+        """Add an external force ``amplitude * waveform`` acting upward at ``height``.
+
+        It enters by its virtual power, ``Q_i = F d(height)/d(q_i)``. The waveform may also
+        depend on the coordinates (a force that follows the motion, e.g. a position feedback);
+        the Jacobian then includes that dependence. At rest (``amplitude`` 0) it carries no
+        load, so the static equilibrium does not see it.
 
         Parameters
         ----------
         name : str
             Its label.
         amplitude : sympy.Expr
-            Its amplitude [N].
+            Its amplitude [N], or [N per unit of the waveform].
         waveform : sympy.Expr
-            A dimensionless expression of time.
+            An expression of time ``t`` and optionally of the coordinates (not of velocities).
         height : sympy.Expr
             Where it acts.
         """

@@ -82,3 +82,29 @@ def test_time_derivative_uses_the_chain_rule():
     q, qd, qdd = sp.symbols("q qd qdd", real=True)
     expr = sp.sin(q) * qd + t**2
     assert sp.expand(time_derivative(expr, [q], [qd], [qdd]) - (sp.cos(q) * qd**2 + sp.sin(q) * qdd + 2 * t)) == 0
+
+
+def test_a_force_that_depends_on_the_coordinates_enters_by_its_virtual_power():
+    from derivation.lagrange import derive
+    from derivation.spec import ModelSpec
+
+    s = ModelSpec("feedback", spring_units="si")
+    m = s.parameter("m", 1.0, "kg", "mass", kind="mass")
+    J = s.parameter("J", 0.5, "kg m^2", "inertia", kind="inertia")
+    a = s.parameter("a", 0.8, "m", "lever arm", kind="length")
+    k = s.parameter("k", 100.0, "N/m", "stiffness", kind="stiffness")
+    kf = s.parameter("kf", 30.0, "N/m", "feedback gain", kind="force")
+    w = s.parameter("w", 2.0, "1/s", "forcing frequency", kind="frequency")
+    x = s.coordinate("x", "m", "heave")
+    th = s.coordinate("th", "rad", "pitch")
+    s.pitching_body("body", m, J, x, th)
+    s.spring("spring", k, 1, upper=x + a * sp.sin(th), lower=0, preload=0)
+    tip = x + a * sp.sin(th)
+    s.force("feedback", kf, -tip * sp.cos(w * t), height=tip)  # pushes the tip back, in time with the forcing
+    s.forcing_period = 2 * sp.pi / w
+    eom = derive(s)
+    force = -kf * tip * sp.cos(w * t)
+    spring_force = -k * tip
+    no_preload = {s.springs[0].deflection: 0}  # preload 0 enters through codegen's substitution
+    assert_same(eom.forces[0].subs(no_preload), spring_force + force)  # dh/dx = 1
+    assert_same(eom.forces[1].subs(no_preload), (spring_force + force) * a * sp.cos(th))  # dh/dth = a cos(th)
