@@ -14,8 +14,26 @@ CHAOTIC = "chaotic"
 UNRESOLVED = "quasi-periodic or long period"
 
 
+#: :func:`period_of`'s rule for a window still approaching a period-d orbit: the mismatch at
+#: stride d stays within this many ``rtol`` ...
+APPROACH_BOUND = 10.0
+#: ... and its largest value over the window's last quarter is at most this fraction of its
+#: largest over the first quarter.
+APPROACH_SHRINK = 0.5
+
+
 def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float = 1e-3) -> int:
-    """Smallest n with ``y(k + n) = y(k)`` for every k (to ``rtol`` of the largest ``|y|``), or 0 if none.
+    """The period of a sequence of strobe states in forcing periods, or 0 if none is found.
+
+    The period is the smallest n with ``y(k + n) = y(k)`` for every k (to ``rtol`` of each
+    column's largest ``|y|``); or a divisor d of that n when the window is still approaching a
+    period-d orbit: the stride-d mismatch stays within :data:`APPROACH_BOUND` ``* rtol`` and
+    shrinks along the window (its largest value over the last quarter is at most
+    :data:`APPROACH_SHRINK` times its largest over the first). Periodic orbits of the half-car
+    attract at rates down to 0.02 1/s, and an approach that spirals in (complex Floquet
+    multipliers) returns near its start every n periods, a multiple of d, well before it has
+    settled to ``rtol`` at stride d: without the rule such a window reads as period-n
+    (at alpha = 2 degrees, period-16 for a period-2 orbit).
 
     Parameters
     ----------
@@ -25,9 +43,8 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
         Largest period tried (default half the number of rows).
     rtol
         Tolerance relative to each column's largest ``|value|``. The default is plotting
-        resolution: periodic orbits of the half-car attract slowly (exponents down to
-        -0.02 1/s), so after 1190 transient periods a periodic section has settled to about
-        1e-3, not to the integration error.
+        resolution: after 1190 transient periods a periodic section of the half-car has
+        settled to about 1e-3, not to the integration error.
 
     Returns
     -------
@@ -42,8 +59,16 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
     limit = max_period if max_period is not None else n_rows // 2
     for n in range(1, min(limit, n_rows - 1) + 1):
         if np.all(np.abs(samples[n:] - samples[:-n]) <= rtol * scale):
-            return n
+            return next((d for d in range(1, n) if n % d == 0 and _approaches(samples, d, scale, rtol)), n)
     return 0
+
+
+def _approaches(samples: np.ndarray, d: int, scale: np.ndarray, rtol: float) -> bool:
+    """Whether the stride-d mismatch is small and shrinking along the window (:func:`period_of`'s rule)."""
+    mismatch = (np.abs(samples[d:] - samples[:-d]) / scale).max(axis=1)
+    quarter = max(len(mismatch) // 4, 1)
+    small = mismatch.max() <= APPROACH_BOUND * rtol
+    return bool(small and mismatch[-quarter:].max() <= APPROACH_SHRINK * mismatch[:quarter].max())
 
 
 def classify_motion(period: int, lambda1: float, stderr: float) -> str:

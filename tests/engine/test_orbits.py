@@ -19,3 +19,23 @@ def test_period_detection():
     )
     assert classify_motion(0, 0.2, 0.01) == "chaotic" and classify_motion(2, 0.2, 0.01) == "period-2"
     assert classify_motion(0, 0.01, 0.01) == "quasi-periodic or long period"
+
+
+def spiral_onto_period_two(rho: float, n: int = 250, amplitude: float = 3e-3) -> np.ndarray:
+    """A period-2 orbit plus an approach that turns by 2 pi / 16 a period and shrinks by rho a period."""
+    k = np.arange(n)
+    orbit = np.where(k % 2 == 0, 1.0, -1.0)[:, None] * np.array([1.0, 0.5])
+    approach = amplitude * (rho**k)[:, None] * np.c_[np.cos(2 * np.pi * k / 16), np.sin(2 * np.pi * k / 16)]
+    return orbit + approach
+
+
+def test_a_window_still_spiralling_onto_a_period_two_orbit_is_period_two():
+    approaching = spiral_onto_period_two(rho=0.995)  # 0.995 a period: 0.02 1/s at 3.6 Hz, as at alpha = 2 deg
+    stride = lambda d: (np.abs(approaching[d:] - approaching[:-d]) / np.abs(approaching).max(axis=0)).max()  # noqa: E731
+    assert stride(2) > 1e-3 > stride(16)  # what made the old rule say period-16
+    assert period_of(approaching) == 2
+    # not shrinking: a genuine period-16 orbit near a period-2 one stays period-16
+    assert period_of(spiral_onto_period_two(rho=1.0)) == 16
+    # shrinking, but too far from period-2 (beyond 10 rtol) to call it so
+    assert period_of(spiral_onto_period_two(rho=0.995, amplitude=3e-2)) == 0
+    assert period_of(spiral_onto_period_two(rho=0.995, amplitude=3e-2), rtol=1e-2) == 2
