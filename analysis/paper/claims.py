@@ -292,8 +292,17 @@ def _runs(labels: Sequence[str]) -> list[tuple[str, int, int]]:
     return runs
 
 
+def _periodic(label: str) -> bool:
+    return label.startswith("period-")
+
+
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
-    """Fig. 4: one damping step apart, the motion changes between chaotic and not.
+    """Fig. 4: one damping step apart, the motion changes from periodic to chaotic.
+
+    A value labelled neither periodic nor chaotic (lambda_1 within three standard errors of zero
+    and no period found) is not evidence of periodic motion: on a 250-period window such labels
+    sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
+    value next to a chaotic one.
 
     Parameters
     ----------
@@ -310,17 +319,27 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     pairs = [
         (values[i], values[i + 1])
         for i in range(len(motion) - 1)
-        if (motion[i] == "chaotic") != (motion[i + 1] == "chaotic") and "failed" not in (motion[i], motion[i + 1])
+        if {motion[i] == "chaotic", motion[i + 1] == "chaotic"} == {True, False}
+        and (_periodic(motion[i]) or _periodic(motion[i + 1]))
     ]
     step = float(np.median(np.diff(values))) if len(values) > 1 else math.nan
-    n_chaotic = sum(m == "chaotic" for m in motion)
+    chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
+    periodic = [v for v, m in zip(values, motion) if _periodic(m)]
+    counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic"
+    if pairs:
+        ours = f"{counts}; {_count(len(pairs), 'neighbouring pair')} one {step:.0f} kg/s step apart, periodic at one and chaotic at the other, e.g. {pairs[0][0]:.0f} -> {pairs[0][1]:.0f} kg/s"
+    elif chaotic and periodic:
+        gap = min(abs(a - b) for a in chaotic for b in periodic)
+        ours = f"{counts}; no periodic value next to a chaotic one: the nearest are {gap:.0f} kg/s ({gap / step:.0f} steps) apart, with values neither periodic nor chaotic between"
+    else:
+        ours = counts
     return Claim(
         "Fig. 4: sensitivity to c_r2u",
         '"the periodic responses of the model may jump to chaotic one even there is only a small change in damping coefficients"',
-        f"{n_chaotic} of {len(motion)} values chaotic; {len(pairs)} neighbouring pairs one {step:.0f} kg/s step apart where the motion changes between chaotic and not"
-        + (f", e.g. {pairs[0][0]:.0f} -> {pairs[0][1]:.0f} kg/s" if pairs else ""),
-        REPRODUCED if pairs else NOT,
-        "reproduced if some pair of neighbouring values (one step of the diagram) is chaotic at one and periodic or quasi-periodic at the other",
+        ours,
+        REPRODUCED if pairs else (PARTLY if chaotic and periodic else NOT),
+        "reproduced if some pair of neighbouring values (one step of the diagram) is periodic (period-n) at one and chaotic at the other; "
+        "partly if the diagram holds both but never side by side",
     )
 
 

@@ -77,10 +77,17 @@ def per_value(motions, spreads=None, values=None):
 
 
 def test_damping_sensitivity_rule():
+    unresolved = "quasi-periodic or long period"
     assert (
         r.claim_damping_sensitivity(per_value(["chaotic", "chaotic", "period-1", "period-1"])).verdict == r.REPRODUCED
     )
+    # neither periodic nor chaotic is not periodic: the change is there, but never one step apart
+    gradual = r.claim_damping_sensitivity(per_value(["chaotic", unresolved, unresolved, "period-2"]))
+    assert gradual.verdict == r.PARTLY
+    assert "nearest are 3000 kg/s (3 steps) apart" in gradual.ours
+    assert r.claim_damping_sensitivity(per_value(["chaotic", unresolved, "chaotic", unresolved])).verdict == r.NOT
     assert r.claim_damping_sensitivity(per_value(["chaotic"] * 4)).verdict == r.NOT
+    assert r.claim_damping_sensitivity(per_value(["period-2", "failed", "chaotic", "period-2"])).verdict == r.REPRODUCED
 
 
 def test_windows_and_crises_rule():
