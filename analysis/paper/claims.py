@@ -361,20 +361,64 @@ def _finest_covering(tables: Sequence[pd.DataFrame], lo: float, hi: float) -> pd
     return min(covering, key=lambda t: _step(t["value"].to_numpy())) if covering else tables[0]
 
 
+def with_pitch_range(per_value: pd.DataFrame, section: pd.DataFrame) -> pd.DataFrame:
+    """``per_value`` with ``pitch_min`` and ``pitch_max``: the range of the section's pitch at each value.
+
+    Parameters
+    ----------
+    per_value : pandas.DataFrame
+        One row per swept value (``value``).
+    section : pandas.DataFrame
+        The section's points (``value`` and the pitch coordinate).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy with the two columns [rad].
+    """
+    pitch = section.groupby("value", sort=False)[PITCH_COORDINATE]
+    return per_value.assign(
+        pitch_min=per_value["value"].map(pitch.min()), pitch_max=per_value["value"].map(pitch.max())
+    )
+
+
+def _inside(part: pd.DataFrame, rows: Sequence[int], around: Sequence[int]) -> bool:
+    """Whether the pitch of the section at ``rows`` lies within its range at ``around``."""
+    return bool(
+        part["pitch_min"].iloc[list(rows)].min() >= part["pitch_min"].iloc[list(around)].min()
+        and part["pitch_max"].iloc[list(rows)].max() <= part["pitch_max"].iloc[list(around)].max()
+    )
+
+
 def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[str, int, int]], list[float]]:
-    """The chaotic rows, the periodic windows between chaotic rows, and the crises' alphas [deg]."""
+    """The chaotic rows, the periodic windows between chaotic rows, and the crises' alphas [deg].
+
+    A periodic value whose section lies outside that of its chaotic neighbours is a coexisting
+    attractor the run from rest landed on, neither a window of the chaotic attractor nor a
+    change of its size.
+    """
     motion = part["motion"].tolist()
     chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
     windows = [
-        r for r in _runs(motion) if r[0].startswith("period-") and chaotic and chaotic[0] < r[1] and r[2] < chaotic[-1]
+        r
+        for r in _runs(motion)
+        if _periodic(r[0])
+        and chaotic
+        and chaotic[0] < r[1]
+        and r[2] < chaotic[-1]
+        and _inside(
+            part, range(r[1], r[2] + 1), [max(c for c in chaotic if c < r[1]), min(c for c in chaotic if c > r[2])]
+        )
     ]
     spread = part["section_spread"].to_numpy()
-    crises = [
-        float(np.degrees(part["value"].iloc[i + 1]))
-        for i in range(len(part) - 1)
-        if (motion[i] == "chaotic" or motion[i + 1] == "chaotic")
-        and max(spread[i], spread[i + 1]) > 2 * max(min(spread[i], spread[i + 1]), 1e-12)
-    ]
+    crises = []
+    for i in range(len(part) - 1):
+        pair = (motion[i], motion[i + 1])
+        if "chaotic" not in pair or max(spread[i], spread[i + 1]) <= 2 * max(min(spread[i], spread[i + 1]), 1e-12):
+            continue
+        chaos, other = (i, i + 1) if pair[0] == "chaotic" else (i + 1, i)
+        if not _periodic(motion[other]) or _inside(part, [other], [chaos]):
+            crises.append(float(np.degrees(part["value"].iloc[i + 1])))
     return chaotic, windows, crises
 
 
@@ -389,8 +433,9 @@ def claim_windows_and_crises(
     Parameters
     ----------
     tables : sequence of pandas.DataFrame
-        Alpha sweeps, each with one row per alpha value with ``motion`` and ``section_spread``;
-        the first is the fallback for a range that no table spans.
+        Alpha sweeps, each with one row per alpha value with ``motion``, ``section_spread`` and
+        the pitch's range (:func:`with_pitch_range`); the first is the fallback for a range that
+        no table spans.
     ranges : sequence of (float, float), optional
         The alpha ranges [rad].
 
@@ -413,6 +458,14 @@ def claim_windows_and_crises(
             f"{_count(len(windows), 'periodic window')} inside the chaotic range"
             + (f" ({shown})" if windows else "")
             + f", {_count(len(crises), 'abrupt change')} of the attractor's size at chaotic values"
+            + (
+                " (at "
+                + ", ".join(f"{round(c, 2):g}" for c in crises[:4])
+                + (", ..." if len(crises) > 4 else "")
+                + " deg)"
+                if crises
+                else ""
+            )
         )
     order = [REPRODUCED, PARTLY, NOT]
     return Claim(
@@ -421,7 +474,8 @@ def claim_windows_and_crises(
         "; ".join(findings),
         max(verdicts, key=order.index),
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
-        "reproduced if each range holds chaotic values, a periodic window between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one of them chaotic)",
+        "reproduced if each range holds chaotic values, a periodic window between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one of them chaotic); "
+        "a periodic value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither",
     )
 
 

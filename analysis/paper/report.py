@@ -37,6 +37,7 @@ from .claims import (
     claim_strange_attractor,
     claim_unstable_region,
     claim_windows_and_crises,
+    with_pitch_range,
 )
 from .constants import CAPTIONS, FIGURE_TITLES, MODEL, MODEL_SI, PAPER
 from .document import Block, render_html, render_markdown
@@ -139,14 +140,19 @@ def gather_claims(out: Path) -> list[Claim]:
     c_r2u = _read(out, "lyapunov_c_r2u")
     if c_r2u is not None:
         claims.append(claim_damping_sensitivity(c_r2u))
-    alpha = _read(out, "lyapunov_alpha")
-    if alpha is not None:
-        enlargements = [_read(out, f"lyapunov_alpha_fig6{letter}") for letter in "ab"]
-        claims.append(claim_windows_and_crises([alpha] + [t for t in enlargements if t is not None]))
+    alpha_sweeps = [t for t in (_alpha_sweep(out, suffix) for suffix in ("", "_fig6a", "_fig6b")) if t is not None]
+    if alpha_sweeps:  # Fig. 5's first: the fallback for a range no enlargement spans
+        claims.append(claim_windows_and_crises(alpha_sweeps))
     ts = _read(out, "timeseries_table")
     if ts is not None:
         claims += [claim_d2(ts), claim_lambda(ts)]
     return claims
+
+
+def _alpha_sweep(out: Path, suffix: str) -> pd.DataFrame | None:
+    """An alpha sweep's per-value table with its section's pitch range; None when either table is absent."""
+    per_value, section = _read(out, f"lyapunov_alpha{suffix}"), _read(out, f"bifurcation_alpha{suffix}")
+    return with_pitch_range(per_value, section) if per_value is not None and section is not None else None
 
 
 def require_tables(out: Path) -> None:

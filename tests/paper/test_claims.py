@@ -65,13 +65,16 @@ def test_chaos_and_strange_attractor_rules():
     assert r.claim_strange_attractor(spectrum(-0.1, 0.01, 1.0)).verdict == r.NOT
 
 
-def per_value(motions, spreads=None, values=None):
+def per_value(motions, spreads=None, values=None, pitch=None):
     n = len(motions)
+    pitch = np.zeros(n) if pitch is None else np.asarray(pitch, dtype=float)
     return pd.DataFrame(
         {
             "value": values if values is not None else np.linspace(0, 3000, n),
             "motion": motions,
             "section_spread": spreads if spreads is not None else np.ones(n),
+            "pitch_min": pitch - 0.1,  # every section spans its pitch +- 0.1 rad
+            "pitch_max": pitch + 0.1,
         }
     )
 
@@ -102,6 +105,28 @@ def test_windows_and_crises_rule():
     assert r.claim_windows_and_crises([no_windows]).verdict == r.PARTLY
     periodic = per_value(["period-1"] * len(alpha), spreads, alpha)
     assert r.claim_windows_and_crises([periodic]).verdict == r.NOT
+
+
+def test_a_periodic_value_outside_its_chaotic_neighbours_is_neither_a_window_nor_a_crisis():
+    alpha = np.radians(np.r_[np.arange(0, 61, 5), np.arange(290, 361, 5)])
+    motions = ["chaotic"] * len(alpha)
+    motions[3] = motions[17] = "period-1"
+    spreads = np.ones(len(alpha))
+    spreads[[3, 17]] = 0.0  # a period-1 section has no extent: beside chaos, a 2x change
+    inside = r.claim_windows_and_crises([per_value(motions, spreads, alpha)])
+    assert inside.verdict == r.REPRODUCED
+    assert "1 periodic window inside the chaotic range (period-1 at 15 deg), 2 abrupt changes" in inside.ours
+    pitch = np.zeros(len(alpha))
+    pitch[[3, 17]] = -0.4  # the same orbits, far below the chaotic sections: another attractor
+    landed = r.claim_windows_and_crises([per_value(motions, spreads, alpha, pitch)])
+    assert landed.verdict == r.PARTLY
+    assert landed.ours.count("0 periodic windows inside the chaotic range, 0 abrupt changes") == 2
+
+
+def test_the_pitch_range_of_each_value_comes_from_its_section():
+    section = pd.DataFrame({"value": [0.0, 0.0, 0.5, 0.5, 0.5], "theta": [0.1, -0.2, 0.3, 0.3, 0.25]})
+    ranged = r.with_pitch_range(pd.DataFrame({"value": [0.5, 0.0]}), section)
+    assert ranged["pitch_min"].tolist() == [0.25, -0.2] and ranged["pitch_max"].tolist() == [0.3, 0.1]
 
 
 def test_windows_and_crises_read_each_range_from_the_finest_sweep_that_spans_it():
