@@ -296,6 +296,19 @@ def _periodic(label: str) -> bool:
     return label.startswith("period-")
 
 
+def _borderline(per_value: pd.DataFrame) -> int:
+    """The values with no period whose lambda_1 lies within one standard error of the chaos threshold."""
+    if "lambda1" not in per_value or "lambda1_stderr" not in per_value:
+        return 0
+    no_period = ~per_value["motion"].astype(str).str.startswith("period-")
+    distance = (per_value["lambda1"] - 3 * per_value["lambda1_stderr"]).abs()
+    return int((no_period & (distance < per_value["lambda1_stderr"])).sum())
+
+
+def _fragile(per_value: pd.DataFrame) -> str:
+    return f"{_count(_borderline(per_value), 'label')} fragile: no period and lambda_1 within one standard error of the 3-standard-error threshold"
+
+
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     """Fig. 4: one damping step apart, the motion changes from periodic to chaotic.
 
@@ -325,7 +338,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     step = float(np.median(np.diff(values))) if len(values) > 1 else math.nan
     chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
     periodic = [v for v, m in zip(values, motion) if _periodic(m)]
-    counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic"
+    counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic ({_fragile(per_value)})"
     if pairs:
         ours = f"{counts}; {_count(len(pairs), 'neighbouring pair')} one {step:.0f} kg/s step apart, periodic at one and chaotic at the other, e.g. {pairs[0][0]:.0f} -> {pairs[0][1]:.0f} kg/s"
     elif chaotic and periodic:
@@ -454,7 +467,7 @@ def claim_windows_and_crises(
         shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in windows[:3])
         findings.append(
             f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
-            f"{_count(len(chaotic), 'chaotic value')}, "
+            f"{_count(len(chaotic), 'chaotic value')} ({_fragile(part)}), "
             f"{_count(len(windows), 'periodic window')} inside the chaotic range"
             + (f" ({shown})" if windows else "")
             + f", {_count(len(crises), 'abrupt change')} of the attractor's size at chaotic values"

@@ -140,9 +140,9 @@ def test_windows_and_crises_read_each_range_from_the_finest_sweep_that_spans_it(
     enlargement = per_value(motions, spreads, fine)
     claim = r.claim_windows_and_crises([no_windows, enlargement])
     first, second = claim.ours.split("; ")
-    assert first.startswith("0-60 deg in 2.5 deg steps: 24 chaotic values, 1 periodic window inside")
+    assert first.startswith("0-60 deg in 2.5 deg steps: 24 chaotic values") and "1 periodic window inside" in first
     assert "period-3 at 12.5 deg" in first
-    assert second.startswith("288-360 deg in 5 deg steps: 15 chaotic values, 0 periodic windows")
+    assert second.startswith("288-360 deg in 5 deg steps: 15 chaotic values") and "0 periodic windows" in second
     assert claim.verdict == r.PARTLY  # the second range, read from the coarse sweep, has no window
     partial = per_value(["chaotic"] * 3, np.ones(3), np.radians([10.0, 20.0, 30.0]))  # spans neither range
     assert r.claim_windows_and_crises([no_windows, partial]).ours == r.claim_windows_and_crises([no_windows]).ours
@@ -199,3 +199,13 @@ def test_report_is_self_contained_and_loads_in_a_browser(tmp_path):
     page.write_text(text[:start] + "AAAA" + text[text.index("'", start) :])
     broken = check_in_browser(page, tmp_path / "shot2.png")
     assert broken is not None and broken["images"] == 1 and broken["broken"] == 1
+
+
+def test_a_label_within_one_standard_error_of_the_chaos_threshold_is_counted_fragile():
+    table = per_value(["chaotic", "quasi-periodic or long period", "chaotic", "period-2"]).assign(
+        lambda1=[0.35, 0.25, 0.50, 0.30],  # threshold 3 x 0.1 = 0.3: 0.35 and 0.25 are within 0.1 of it
+        lambda1_stderr=[0.1, 0.1, 0.1, 0.1],  # 0.50 is not; the period-2 value has a period
+    )
+    assert (
+        "(2 labels fragile: no period and lambda_1 within one standard error" in r.claim_damping_sensitivity(table).ours
+    )
