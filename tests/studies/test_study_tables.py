@@ -57,7 +57,6 @@ def test_jump_detection_finds_nothing_in_a_smooth_curve():
     assert detect_jumps(synthetic_response()).empty
 
 
-@pytest.mark.slow
 def test_each_jump_gets_the_nearest_bifurcation_within_tolerance_in_the_order_the_sweep_meets_it():
     jumps = pd.DataFrame(
         [  # per coordinate, as the frequency response writes them: not in the order of f
@@ -93,6 +92,7 @@ def test_each_jump_gets_the_nearest_bifurcation_within_tolerance_in_the_order_th
     assert np.isnan(labelled["bifurcation_f"][1])
 
 
+@pytest.mark.slow
 def test_cli_end_to_end_on_short_protocols(tmp_path):
     out = tmp_path / "out"
     assert (
