@@ -14,12 +14,12 @@ CHAOTIC = "chaotic"
 UNRESOLVED = "quasi-periodic or long period"
 
 
-#: :func:`period_of`'s rule for a window still approaching a period-d orbit: the mismatch at
-#: stride d stays within this many ``rtol`` ...
+#: :func:`period_of`'s rule for a window still approaching a period-d orbit, on a window of at
+#: least :data:`APPROACH_MIN_ROWS` mismatches split into quarters: the stride-d mismatch stays
+#: within :data:`APPROACH_BOUND` ``* rtol``, and the quarters' largest values shrink as a
+#: geometric sequence whose limit (Aitken's delta-squared) is at most ``rtol``.
 APPROACH_BOUND = 10.0
-#: ... and its largest value over the window's last quarter is at most this fraction of its
-#: largest over the first quarter.
-APPROACH_SHRINK = 0.5
+APPROACH_MIN_ROWS = 40
 
 
 def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float = 1e-3) -> int:
@@ -27,13 +27,14 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
 
     The period is the smallest n with ``y(k + n) = y(k)`` for every k (to ``rtol`` of each
     column's largest ``|y|``); or a divisor d of that n when the window is still approaching a
-    period-d orbit: the stride-d mismatch stays within :data:`APPROACH_BOUND` ``* rtol`` and
-    shrinks along the window (its largest value over the last quarter is at most
-    :data:`APPROACH_SHRINK` times its largest over the first). Periodic orbits of the half-car
-    attract at rates down to 0.02 1/s, and an approach that spirals in (complex Floquet
-    multipliers) returns near its start every n periods, a multiple of d, well before it has
-    settled to ``rtol`` at stride d: without the rule such a window reads as period-n
-    (at alpha = 2 degrees, period-16 for a period-2 orbit).
+    period-d orbit: the stride-d mismatch is small (within :data:`APPROACH_BOUND` ``* rtol``)
+    and shrinks towards zero, not towards a nearby orbit: the largest values of the window's
+    four quarters decrease as a geometric sequence does, and its limit (Aitken's
+    delta-squared) is at most ``rtol``. Periodic orbits of the half-car attract at rates down
+    to 0.02 1/s, and an approach that spirals in (complex Floquet multipliers) returns near its
+    start every n periods, a multiple of d, well before it has settled to ``rtol`` at stride d:
+    without the rule such a window reads as period-n (at alpha = 2 degrees, period-16 for a
+    period-2 orbit). Windows shorter than :data:`APPROACH_MIN_ROWS` periods get the plain rule.
 
     Parameters
     ----------
@@ -64,11 +65,22 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
 
 
 def _approaches(samples: np.ndarray, d: int, scale: np.ndarray, rtol: float) -> bool:
-    """Whether the stride-d mismatch is small and shrinking along the window (:func:`period_of`'s rule)."""
+    """Whether the stride-d mismatch is small and shrinking to zero along the window (:func:`period_of`'s rule)."""
     mismatch = (np.abs(samples[d:] - samples[:-d]) / scale).max(axis=1)
-    quarter = max(len(mismatch) // 4, 1)
-    small = mismatch.max() <= APPROACH_BOUND * rtol
-    return bool(small and mismatch[-quarter:].max() <= APPROACH_SHRINK * mismatch[:quarter].max())
+    if len(mismatch) < APPROACH_MIN_ROWS:
+        return False
+    q = [float(part.max()) for part in np.array_split(mismatch, 4)]
+    small = max(q) <= APPROACH_BOUND * rtol
+    return small and _aitken_limit(q) <= rtol
+
+
+def _aitken_limit(q: list[float]) -> float:
+    """The limit of a geometrically converging sequence from its last three terms; its last term otherwise."""
+    step, previous = q[3] - q[2], q[2] - q[1]
+    curvature = step - previous
+    if not (step <= 0 and previous <= 0 and curvature > 0):  # not decreasing and slowing down as a geometric sequence
+        return q[3]
+    return q[3] - step * step / curvature
 
 
 def classify_motion(period: int, lambda1: float, stderr: float) -> str:

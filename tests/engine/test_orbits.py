@@ -36,6 +36,23 @@ def test_a_window_still_spiralling_onto_a_period_two_orbit_is_period_two():
     assert period_of(approaching) == 2
     # not shrinking: a genuine period-16 orbit near a period-2 one stays period-16
     assert period_of(spiral_onto_period_two(rho=1.0)) == 16
-    # shrinking, but too far from period-2 (beyond 10 rtol) to call it so
-    assert period_of(spiral_onto_period_two(rho=0.995, amplitude=3e-2)) == 0
-    assert period_of(spiral_onto_period_two(rho=0.995, amplitude=3e-2), rtol=1e-2) == 2
+    # shrinking, but too far from period-2 (beyond 10 rtol at the window's start) to call it so
+    far = spiral_onto_period_two(rho=0.996, amplitude=7.5e-3)
+    stride = lambda d: (np.abs(far[d:] - far[:-d]) / np.abs(far).max(axis=0)).max()  # noqa: E731
+    assert stride(2) > 10 * 1e-3 and stride(16) < 1e-3
+    assert period_of(far) == 16
+    assert period_of(far, rtol=2e-3) == 2
+
+
+def test_a_window_approaching_a_nearby_period_two_orbit_is_not_period_one():
+    """Just past a period doubling, x -> -(1 + mu) x + (mu / a^2) x^3 has a stable period-2 orbit +-a.
+
+    From x = 3a the stride-1 mismatch shrinks, but to 2a = 2e-3 (above rtol), not to zero.
+    """
+    mu, a = 0.01, 1e-3
+    x = [3 * a]
+    for _ in range(249):
+        x.append(-(1 + mu) * x[-1] + (mu / a**2) * x[-1] ** 3)
+    w = np.asarray(x)
+    window = np.c_[1 + w, 0.5 + 0.3 * w]
+    assert period_of(window) == 2
