@@ -312,8 +312,8 @@ def _fragile(per_value: pd.DataFrame) -> str:
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     """Fig. 4: one damping step apart, the motion changes from periodic to chaotic.
 
-    A value labelled neither periodic nor chaotic (lambda_1 within three standard errors of zero
-    and no period found) is not evidence of periodic motion: on a 250-period window such labels
+    A value labelled neither periodic nor chaotic (no period found, and lambda_1 not above three
+    standard errors) is not evidence of periodic motion: on a 250-period window such labels
     sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
     value next to a chaotic one.
 
@@ -335,7 +335,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
         if {motion[i] == "chaotic", motion[i + 1] == "chaotic"} == {True, False}
         and (_periodic(motion[i]) or _periodic(motion[i + 1]))
     ]
-    step = float(np.median(np.diff(values))) if len(values) > 1 else math.nan
+    step = _step(values) if len(values) > 1 else math.nan
     chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
     periodic = [v for v, m in zip(values, motion) if _periodic(m)]
     counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic ({_fragile(per_value)})"
@@ -368,10 +368,16 @@ def _degrees(radians: float) -> str:
     return f"{round(float(np.degrees(radians)), 2):g}"
 
 
+def _in_range(table: pd.DataFrame, lo: float, hi: float) -> pd.DataFrame:
+    return table[(table["value"] > lo - 1e-9) & (table["value"] < hi + 1e-9)].reset_index(drop=True)
+
+
 def _finest_covering(tables: Sequence[pd.DataFrame], lo: float, hi: float) -> pd.DataFrame:
-    """The table with the finest alpha step among those that span [lo, hi]; else the first table."""
+    """The rows in [lo, hi] of the finest sweep that spans it; else of the sweep with the most rows there."""
     covering = [t for t in tables if t["value"].min() <= lo + 1e-9 and t["value"].max() >= hi - 1e-9]
-    return min(covering, key=lambda t: _step(t["value"].to_numpy())) if covering else tables[0]
+    if covering:
+        return _in_range(min(covering, key=lambda t: _step(t["value"].to_numpy())), lo, hi)
+    return max((_in_range(t, lo, hi) for t in tables), key=len)
 
 
 def with_pitch_range(per_value: pd.DataFrame, section: pd.DataFrame) -> pd.DataFrame:
@@ -403,34 +409,50 @@ def _inside(part: pd.DataFrame, rows: Sequence[int], around: Sequence[int]) -> b
     )
 
 
+def _periodic_stretches(motion: Sequence[str]) -> list[tuple[str, int, int]]:
+    """Runs of consecutive periodic values, whatever their periods (a window through its doublings is one)."""
+    stretches: list[tuple[str, int, int]] = []
+    for label, first, last in _runs(motion):
+        if _periodic(label) and stretches and stretches[-1][2] == first - 1:
+            stretches[-1] = (stretches[-1][0] + "/" + label.removeprefix("period-"), stretches[-1][1], last)
+        elif _periodic(label):
+            stretches.append((label, first, last))
+    return stretches
+
+
 def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[str, int, int]], list[float]]:
     """The chaotic rows, the periodic windows between chaotic rows, and the crises' alphas [deg].
 
-    A periodic value whose section lies outside that of its chaotic neighbours is a coexisting
-    attractor the run from rest landed on, neither a window of the chaotic attractor nor a
-    change of its size.
+    A window is a stretch of consecutive periodic values (its periods listed, e.g. a window
+    through its period doublings) between chaotic values. A crisis is a change of the section's
+    extent by more than 2x between neighbouring values, one chaotic and neither periodic (a
+    window's edges are the window's, not a crisis). A value whose pitch lies outside that of
+    its chaotic neighbours is a coexisting attractor the run from rest landed on: neither a
+    window of the chaotic attractor nor a change of its size.
     """
     motion = part["motion"].tolist()
     chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
     windows = [
         r
-        for r in _runs(motion)
-        if _periodic(r[0])
-        and chaotic
+        for r in _periodic_stretches(motion)
+        if chaotic
         and chaotic[0] < r[1]
         and r[2] < chaotic[-1]
         and _inside(
             part, range(r[1], r[2] + 1), [max(c for c in chaotic if c < r[1]), min(c for c in chaotic if c > r[2])]
         )
     ]
-    spread = part["section_spread"].to_numpy()
+    spread = part["section_spread"].to_numpy(dtype=float)
     crises = []
     for i in range(len(part) - 1):
         pair = (motion[i], motion[i + 1])
-        if "chaotic" not in pair or max(spread[i], spread[i + 1]) <= 2 * max(min(spread[i], spread[i + 1]), 1e-12):
+        if "chaotic" not in pair or any(_periodic(m) or m == "failed" for m in pair):
+            continue
+        small, large = sorted((spread[i], spread[i + 1]))
+        if not (np.isfinite(small) and np.isfinite(large)) or large <= 2 * max(small, 1e-12):
             continue
         chaos, other = (i, i + 1) if pair[0] == "chaotic" else (i + 1, i)
-        if not _periodic(motion[other]) or _inside(part, [other], [chaos]):
+        if _inside(part, [other], [chaos]):
             crises.append(float(np.degrees(part["value"].iloc[i + 1])))
     return chaotic, windows, crises
 
@@ -447,8 +469,9 @@ def claim_windows_and_crises(
     ----------
     tables : sequence of pandas.DataFrame
         Alpha sweeps, each with one row per alpha value with ``motion``, ``section_spread`` and
-        the pitch's range (:func:`with_pitch_range`); the first is the fallback for a range that
-        no table spans.
+        the pitch's range (:func:`with_pitch_range`). A range that no sweep spans is read from
+        the sweep with the most values in it; one with fewer than two values is "not
+        reproduced", too few to tell.
     ranges : sequence of (float, float), optional
         The alpha ranges [rad].
 
@@ -459,14 +482,18 @@ def claim_windows_and_crises(
     """
     findings, verdicts = [], []
     for lo, hi in ranges:
-        table = _finest_covering(tables, lo, hi)
-        part = table[(table["value"] > lo - 1e-9) & (table["value"] < hi + 1e-9)].reset_index(drop=True)
+        part = _finest_covering(tables, lo, hi)
+        where = f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg"
+        if len(part) < 2:
+            verdicts.append(NOT)
+            findings.append(f"{where}: {_count(len(part), 'value')} in the sweeps, too few to tell")
+            continue
         chaotic, windows, crises = _windows_and_crises_in(part)
         ok = bool(chaotic) and bool(windows) and bool(crises)
         verdicts.append(REPRODUCED if ok else (PARTLY if chaotic else NOT))
         shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in windows[:3])
         findings.append(
-            f"{np.degrees(lo):.0f}-{np.degrees(hi):.0f} deg in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
+            f"{where} in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
             f"{_count(len(chaotic), 'chaotic value')} ({_fragile(part)}), "
             f"{_count(len(windows), 'periodic window')} inside the chaotic range"
             + (f" ({shown})" if windows else "")
@@ -487,8 +514,8 @@ def claim_windows_and_crises(
         "; ".join(findings),
         max(verdicts, key=order.index),
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
-        "reproduced if each range holds chaotic values, a periodic window between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one of them chaotic); "
-        "a periodic value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither",
+        "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
+        "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither",
     )
 
 

@@ -141,7 +141,7 @@ def gather_claims(out: Path) -> list[Claim]:
     if c_r2u is not None:
         claims.append(claim_damping_sensitivity(c_r2u))
     alpha_sweeps = [t for t in (_alpha_sweep(out, suffix) for suffix in ("", "_fig6a", "_fig6b")) if t is not None]
-    if alpha_sweeps:  # Fig. 5's first: the fallback for a range no enlargement spans
+    if alpha_sweeps:
         claims.append(claim_windows_and_crises(alpha_sweeps))
     ts = _read(out, "timeseries_table")
     if ts is not None:

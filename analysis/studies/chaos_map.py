@@ -5,9 +5,10 @@ keep`` transient forcing periods, then ``keep`` periods over which the largest L
 exponent is averaged (one tangent vector on the same trajectory, re-orthonormalised every
 period; its standard error from 10 batch means), the strobe states are taken (for the
 period) and the running max ``|x|`` of every coordinate is recorded. The period of the attractor
-is the smallest n with y(k + n) = y(k) at the section for every kept k, to 1e-3 of each
-coordinate's range (:func:`analysis.engine.orbits.period_of`), or 0 ("none": quasi-periodic,
-chaotic or longer than half the window); the motion is then labelled as in
+is that of :func:`analysis.engine.orbits.period_of`: the smallest n with y(k + n) = y(k) at the
+section for every kept k, to 1e-3 of each state's largest ``|value|`` (or a divisor of n that the
+window is still converging to), or 0 ("none": quasi-periodic, chaotic or longer than half the
+window); the motion is then labelled as in
 :func:`analysis.engine.orbits.classify_motion` (chaotic only where lambda_1 exceeds three
 standard errors). A point whose transient settles on a stable periodic orbit stops integrating
 there, and its window is computed from the orbit (``settle``, :mod:`analysis.engine.settle`);

@@ -88,6 +88,8 @@ def test_damping_sensitivity_rule():
     gradual = r.claim_damping_sensitivity(per_value(["chaotic", unresolved, unresolved, "period-2"]))
     assert gradual.verdict == r.PARTLY
     assert "nearest are 3000 kg/s (3 steps) apart" in gradual.ours
+    downward = per_value(["chaotic", unresolved, unresolved, "period-2"], values=np.linspace(3000, 0, 4))
+    assert "nearest are 3000 kg/s (3 steps) apart" in r.claim_damping_sensitivity(downward).ours
     assert r.claim_damping_sensitivity(per_value(["chaotic", unresolved, "chaotic", unresolved])).verdict == r.NOT
     assert r.claim_damping_sensitivity(per_value(["chaotic"] * 4)).verdict == r.NOT
     assert r.claim_damping_sensitivity(per_value(["period-2", "failed", "chaotic", "period-2"])).verdict == r.REPRODUCED
@@ -112,15 +114,41 @@ def test_a_periodic_value_outside_its_chaotic_neighbours_is_neither_a_window_nor
     motions = ["chaotic"] * len(alpha)
     motions[3] = motions[17] = "period-1"
     spreads = np.ones(len(alpha))
-    spreads[[3, 17]] = 0.0  # a period-1 section has no extent: beside chaos, a 2x change
+    spreads[[3, 17]] = 0.0  # a period-1 section has no extent: its edges are the window's, not crises
+    spreads[[8, 22]] = 5.0  # the chaotic attractor's size jumps: a crisis at each side of 40 and 335 deg
     inside = r.claim_windows_and_crises([per_value(motions, spreads, alpha)])
     assert inside.verdict == r.REPRODUCED
     assert "1 periodic window inside the chaotic range (period-1 at 15 deg), 2 abrupt changes" in inside.ours
+    assert "(at 40, 45 deg)" in inside.ours
     pitch = np.zeros(len(alpha))
     pitch[[3, 17]] = -0.4  # the same orbits, far below the chaotic sections: another attractor
     landed = r.claim_windows_and_crises([per_value(motions, spreads, alpha, pitch)])
     assert landed.verdict == r.PARTLY
-    assert landed.ours.count("0 periodic windows inside the chaotic range, 0 abrupt changes") == 2
+    assert landed.ours.count("0 periodic windows inside the chaotic range") == 2
+
+
+def test_a_window_through_its_doublings_is_one_window_and_a_failed_value_is_no_crisis():
+    alpha = np.radians(np.r_[np.arange(0, 61, 5), np.arange(290, 361, 5)])
+    motions = ["chaotic"] * len(alpha)
+    motions[4:6] = ["period-4", "period-2"]  # one window, through a period doubling
+    motions[17] = "failed"
+    spreads = np.ones(len(alpha))
+    spreads[17] = np.nan  # a failed value has no section
+    first, second = r.claim_windows_and_crises([per_value(motions, spreads, alpha)]).ours.split("; ")
+    assert "1 periodic window inside the chaotic range (period-4/2 at 20 deg), 0 abrupt changes" in first
+    assert "0 abrupt changes" in second
+
+
+def test_an_unresolved_value_outside_the_chaotic_band_is_no_crisis():
+    alpha = np.radians(np.r_[np.arange(0, 61, 5), np.arange(290, 361, 5)])
+    motions = ["chaotic"] * len(alpha)
+    motions[6] = "quasi-periodic or long period"
+    spreads = np.ones(len(alpha))
+    spreads[6] = 3.0
+    pitch = np.zeros(len(alpha))
+    assert "2 abrupt changes" in r.claim_windows_and_crises([per_value(motions, spreads, alpha, pitch)]).ours
+    pitch[6] = -0.5
+    assert r.claim_windows_and_crises([per_value(motions, spreads, alpha, pitch)]).ours.count("0 abrupt changes") == 2
 
 
 def test_the_pitch_range_of_each_value_comes_from_its_section():
@@ -208,4 +236,18 @@ def test_a_label_within_one_standard_error_of_the_chaos_threshold_is_counted_fra
     )
     assert (
         "(2 labels fragile: no period and lambda_1 within one standard error" in r.claim_damping_sensitivity(table).ours
+    )
+
+
+def test_a_range_no_sweep_spans_is_read_from_the_sweep_with_most_values_there_or_said_too_few():
+    first_range = np.radians(np.arange(0, 60.1, 2.5))  # Fig. 6(a) alone: nothing of 288-360 deg
+    only_a = per_value(["chaotic"] * len(first_range), None, first_range)
+    partial = per_value(["chaotic"] * 3, None, np.radians([300.0, 310.0, 320.0]))
+    claim = r.claim_windows_and_crises([only_a])
+    assert claim.ours.split("; ")[1] == "288-360 deg: 0 values in the sweeps, too few to tell"
+    assert claim.verdict == r.NOT
+    assert (
+        r.claim_windows_and_crises([only_a, partial])
+        .ours.split("; ")[1]
+        .startswith("288-360 deg in 10 deg steps: 3 chaotic values")
     )
