@@ -796,8 +796,8 @@ class ModelSpec:
 
         It enters by its virtual power, ``Q_i = F d(height)/d(q_i)``. The waveform may also
         depend on the coordinates (a force that follows the motion, e.g. a position feedback);
-        the Jacobian then includes that dependence. At rest (``amplitude`` 0) it carries no
-        load, so the static equilibrium does not see it.
+        the Jacobian then includes that dependence. The static equilibrium leaves external
+        forces out, as it does the road: they are excitations, not loads at rest.
 
         Parameters
         ----------
