@@ -300,7 +300,7 @@ def _borderline(per_value: pd.DataFrame) -> int:
     """The values with no period whose lambda_1 lies within one standard error of the chaos threshold."""
     if "lambda1" not in per_value or "lambda1_stderr" not in per_value:
         return 0
-    no_period = ~per_value["motion"].astype(str).str.startswith("period-")
+    no_period = ~per_value["motion"].astype(str).map(_periodic)
     distance = (per_value["lambda1"] - 3 * per_value["lambda1_stderr"]).abs()
     return int((no_period & (distance < per_value["lambda1_stderr"])).sum())
 
