@@ -10,7 +10,8 @@ Measured in the same run as the rest of the bench:
   plane with the paper's 1190 + 250 period protocol, and the standard 161 x 144 map's
   projected wall time on two workers (``halfcar bench --standard-map``: also measured in full);
 * (h) the car that can leave the road beside the paper's: one 400 s run, and the Fig. 5 sweep
-  (361 alphas x 1440 periods with lambda_1) on two workers.
+  (361 alphas x 1440 periods with lambda_1) on two workers; and Fig. 3's sweep at the dwell
+  study's longest dwell, with settled orbits taken and with every period integrated.
 """
 
 from __future__ import annotations
@@ -27,10 +28,12 @@ import pandas as pd
 from ..engine.integrate import poincare, run_segment
 from ..engine.model import Model, load_model
 from ..engine.solver import Solver
-from ..engine.sweeps import Sweep, linspace, run
+from ..engine.sweeps import Continuation, Sweep, linspace, run
 from ..engine.workers import process_pool
+from ..paper.constants import DWELLS, FIG3_DWELL, FIG3_RANGE
 from ..studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from ..studies.chaos_map import chaos_map
+from ..studies.frequency_response import Dwell, frequency_response, frequency_values
 
 #: The standard chaos map: 161 frequencies (2 ... 6 Hz) x 144 phases (0 ... 357.5 degrees).
 STANDARD_MAP = (161, 144)
@@ -203,11 +206,11 @@ def _long_run(model: Model) -> float:
     )
 
 
-def _sweep_seconds(sweep: Sweep, workers: int) -> float:
+def _sweep_seconds(sweep: Sweep | Continuation, workers: int) -> float:
     return _timed_sweep(sweep, workers)[0]
 
 
-def _timed_sweep(sweep: Sweep, workers: int) -> tuple[float, pd.DataFrame]:
+def _timed_sweep(sweep: Sweep | Continuation, workers: int) -> tuple[float, pd.DataFrame]:
     with process_pool(workers) as pool, tempfile.TemporaryDirectory() as work:
         pool.submit(int, 1).result()
         return _timed(lambda: run(sweep, workdir=work, executor=pool, progress=False))
@@ -298,6 +301,27 @@ def bench_contact(*, fig5: bool = True) -> list[dict[str, Any]]:
     return rows
 
 
+def bench_long_dwell() -> list[dict[str, Any]]:
+    """(h) Fig. 3's sweep (up and down, two workers) at the dwell study's longest dwell, settled orbits taken and not.
+
+    Returns
+    -------
+    list of dict
+        Rows of bench_throughput.csv: ``points`` (frequency steps) and ``wall_s`` [s] of each.
+    """
+    model = load_model("halfcar")
+    values = frequency_values(*FIG3_RANGE)
+    measure = FIG3_DWELL.measure_periods
+    dwell = Dwell(DWELLS[-1] - measure, measure, FIG3_DWELL.floor_frequency)
+    work = f"h: Fig. 3 sweep ({len(values)} frequencies up and down, {DWELLS[-1]} periods a step), 2 workers"
+    rows = []
+    for settle in (SETTLE, None):
+        sweep = frequency_response(model, None, values, dwell=dwell, settle=settle)
+        setting = "halfcar" if settle else "halfcar, every period integrated (settle=None)"
+        rows.append({"work": work, "setting": setting, "points": 2 * len(values), "wall_s": _sweep_seconds(sweep, 2)})
+    return rows
+
+
 def throughput_tables(*, quick: bool = False, standard_map: bool = False) -> pd.DataFrame:
     """(f), (g) and (h) as one table (``quick``: tiny sizes, a smoke test; ``standard_map``: the full map too).
 
@@ -305,7 +329,7 @@ def throughput_tables(*, quick: bool = False, standard_map: bool = False) -> pd.
     ----------
     quick
         200 overhead points instead of 4000, a 2 x 2 chaos map without Dask instead of
-        6 x 8 with it, and no Fig. 5 sweeps.
+        6 x 8 with it, and no Fig. 5 or Fig. 3 sweeps.
     standard_map
         Also run the standard 161 x 144 chaos map in full on two workers (with ``quick``: a
         3 x 2 map).
@@ -313,11 +337,12 @@ def throughput_tables(*, quick: bool = False, standard_map: bool = False) -> pd.
     Returns
     -------
     pandas.DataFrame
-        bench_throughput.csv: the rows of :func:`bench_overhead`, :func:`bench_chaos_map`
-        and :func:`bench_contact`, in that order.
+        bench_throughput.csv: the rows of :func:`bench_overhead`, :func:`bench_chaos_map`,
+        :func:`bench_contact` and :func:`bench_long_dwell`, in that order.
     """
     rows = bench_overhead(200 if quick else 4000)
     standard = ((3, 2) if quick else STANDARD_MAP) if standard_map else None
     rows += bench_chaos_map(2, 2, dask=not quick, standard=standard) if quick else bench_chaos_map(standard=standard)
     rows += bench_contact(fig5=not quick)
+    rows += [] if quick else bench_long_dwell()
     return pd.DataFrame(rows)

@@ -116,6 +116,9 @@ class Window:
         Rows ``(t, accumulated log stretch)`` at each re-normalisation (with ``lyapunov``).
     orbit : Orbit or None
         The periodic orbit the window was computed from, or None if it was integrated.
+    h : float
+        The last step size of the integrated window, to go on from (0 when computed from the
+        orbit: the next run chooses its own).
     """
 
     samples: np.ndarray
@@ -123,6 +126,7 @@ class Window:
     log_r: float
     history: np.ndarray | None
     orbit: Orbit | None
+    h: float = 0.0
 
     def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
         """lambda_1 over the window after its alignment period, and its batch-means standard error [1/s].
@@ -182,6 +186,7 @@ def measure_window(
     periods: int,
     keep: int,
     y0: Any = None,
+    h: float = 0.0,
     lyapunov: bool = True,
     max_per_period: int = 0,
     settle: float | None = None,
@@ -201,6 +206,9 @@ def measure_window(
         Forcing periods in all, and how many of the last are measured (``1 <= keep <= periods``).
     y0 : optional
         Initial state (default: rest).
+    h : float
+        The first step size (0: chosen by the integrator), e.g. :attr:`Window.h` of the run
+        this one continues.
     lyapunov : bool
         Carry one tangent vector over the window (lambda_1).
     max_per_period : int
@@ -225,9 +233,9 @@ def measure_window(
     y = initial_state(model, y0)
     first = periods - keep
     if settle is None:
-        y, h = run.advance(0, y, first, 0.0) if first > 0 else (y, 0.0)
+        y, h = run.advance(0, y, first, h) if first > 0 else (y, h)
         return run.window(first, y, h, keep, lyapunov)
-    found = _transient(run, y, first, settle, max_period)
+    found = _transient(run, y, first, settle, max_period, h)
     if isinstance(found, Orbit):
         return _from_orbit(run, found, first, keep, lyapunov)
     y, h = found
@@ -327,9 +335,9 @@ class _Run:
         )
         maxabs = seg.maxabs if self.max_per_period > 0 else None
         if tangent is None:
-            return Window(seg.samples, maxabs, 0.0, None, None)
+            return Window(seg.samples, maxabs, 0.0, None, None, seg.h)
         history = tangent.history[: tangent.n_history].copy()
-        return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None)
+        return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None, seg.h)
 
     def traverse(self, k: int, y: np.ndarray, m: int, h: float, *, finer: bool = False) -> tuple:
         """m periods from the end of period k, with the one-period Jacobians.
@@ -363,14 +371,14 @@ class _Run:
         return states, jacobians, (maxabs if self.max_per_period > 0 else None), h
 
 
-def _transient(run: _Run, y: np.ndarray, first: int, settle: float, max_period: int) -> Orbit | tuple:
-    """The transient: the orbit it settles on, or (y, h) at the end of period ``first``.
+def _transient(run: _Run, y: np.ndarray, first: int, settle: float, max_period: int, h: float) -> Orbit | tuple:
+    """The transient from y with first step h: the orbit it settles on, or (y, h) at the end of period ``first``.
 
     One run that ends early where the strobe states repeat (its steps are those of a run without
     that check, so a transient that never repeats is integrated exactly as without ``settle``);
     from there each test, the wait it asks for, and again.
     """
-    k, h = 0, 0.0
+    k = 0
     while k < first:
         y_end, h_end, strobe, m = run.until_repeat(k, y, first - k, h, max_period)
         if m == 0:

@@ -8,6 +8,13 @@ forcing is back at phase zero when the frequency changes and the next step resta
 clock there. The amplitude is ``max |x|`` over the measured part of the dwell, on a grid of
 ``samples_per_period`` points per period from the dense output. Jumps are amplitude ratios
 above 1.4 between neighbouring steps that persist one step further out (:func:`detect_jumps`).
+
+As in the sweeps, a step whose transient settles on a stable periodic orbit (to ``settle`` of
+each state's amplitude at the start of the measured periods, :mod:`analysis.engine.settle`)
+takes the measured periods from that orbit instead of integrating the rest of the dwell; the
+column ``settled_at`` says where (0: every period integrated). A step near a jump, whose
+transient has not died out by the end of the dwell, cannot pass that test and is integrated
+in full, so the dwell still decides what the sweep finds there.
 """
 
 from __future__ import annotations
@@ -22,13 +29,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, run_segment
 from ..engine.model import Model
+from ..engine.settle import check_settle, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
-from .bifurcation import SWEEP_SOLVER, check_sweep_ends
+from .bifurcation import SETTLE, SETTLED_AT, SWEEP_SOLVER, check_sweep_ends, settle_argument
 from .options import positive_float, positive_int
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
@@ -92,6 +99,8 @@ def frequency_response_step(
 ) -> tuple[pd.DataFrame, Any]:
     """One frequency: dwell from the carried state; ``max |x|`` and strobe spread over the measured periods.
 
+    The strobe spread is over the states at the ends of the measured periods.
+
     Parameters
     ----------
     model : Model
@@ -99,7 +108,7 @@ def frequency_response_step(
     params : dict of str to float
         The step's full parameters.
     protocol : mapping
-        The dwell and the solver settings.
+        The dwell, the solver settings and ``settle`` (None: every period integrated).
     carried : object
         The state carried from the previous step (None: start at rest).
 
@@ -111,45 +120,41 @@ def frequency_response_step(
         The end state, for the next step.
     """
     dwell = Dwell(**protocol["dwell"])
-    solver = Solver(**protocol["solver"])
-    w = model.work(params)
     period = model.forcing_period(params)
     n_tr, n_meas = dwell.periods(period)
-    y = np.zeros(model.n_state) if carried is None else np.array(carried["y"], dtype=float)
-    h = 0.0 if carried is None else float(carried["h"]) * 0.5
-    coords = model.coordinates
-    seg = run_segment(model, w, 0.0, y, n_tr * period, solver, period=period, h=h)
-    maxgrid = Grid(n_tr * period, period / dwell.samples_per_period, n_meas * dwell.samples_per_period + 1)
-    strobe = Grid(n_tr * period, period, n_meas + 1)
-    seg2 = run_segment(
+    y = None if carried is None else np.array(carried["y"], dtype=float)
+    window = measure_window(
         model,
-        w,
-        seg.t,
-        seg.y,
-        (n_tr + n_meas) * period,
-        solver,
-        period=period,
-        samples=strobe,
-        maxgrid=maxgrid,
-        h=seg.h,
+        params,
+        Solver(**protocol["solver"]),
+        periods=n_tr + n_meas,
+        keep=n_meas,
+        y0=y,
+        h=0.0 if carried is None else float(carried["h"]) * 0.5,
+        lyapunov=False,
+        max_per_period=dwell.samples_per_period,
+        settle=protocol.get("settle"),
     )
-    spread = seg2.samples.max(axis=0) - seg2.samples.min(axis=0)
+    coords = model.coordinates
+    spread = window.samples.max(axis=0) - window.samples.min(axis=0)
     frame = pd.DataFrame(
         {
             "coordinate": list(coords),
-            "max_abs": seg2.maxabs[: len(coords)],
+            "max_abs": np.asarray(window.maxabs)[: len(coords)],  # max_per_period > 0: amplitudes
             "strobe_spread": spread[: len(coords)],
             "transient_periods": n_tr,
             "measure_periods": n_meas,
+            SETTLED_AT: window.orbit.start if window.orbit is not None else 0,
         }
     )
-    for name, value in zip(model.state_names, seg2.y):  # the attractor reached (split off by split_response)
+    end = window.samples[-1]
+    for name, value in zip(model.state_names, end):  # the attractor reached (split off by split_response)
         frame[f"end_{name}"] = value
-    return frame, {"y": seg2.y.tolist(), "h": seg2.h}
+    return frame, {"y": end.tolist(), "h": window.h}
 
 
 #: The measured columns of a step's rows (:func:`frequency_response_step`), after ``coordinate``.
-STEP_COLUMNS = ("max_abs", "strobe_spread", "transient_periods", "measure_periods")
+STEP_COLUMNS = ("max_abs", "strobe_spread", "transient_periods", "measure_periods", SETTLED_AT)
 
 
 def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...]:
@@ -183,6 +188,7 @@ def frequency_response(
     param: str | None = None,
     dwell: Dwell = Dwell(),
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     name: str = "frequency_response",
     protocol: Mapping[str, Any] | None = None,
 ) -> Continuation:
@@ -198,6 +204,10 @@ def frequency_response(
         The swept parameter (default: the model's forcing-frequency parameter).
     dwell, solver
         How long each step lasts; how to integrate.
+    settle
+        Take the measured periods from a stable periodic orbit the transient settles on to this
+        distance (relative to each state's amplitude) instead of integrating the rest (None:
+        integrate every period; see :mod:`analysis.engine.settle`).
     name
         The sweep's name.
     protocol
@@ -212,7 +222,7 @@ def frequency_response(
     if param is None:
         raise ValueError(f"model {model.name!r} has no single forcing-frequency parameter: give param=")
     model.parameter(param)
-    full = {"dwell": asdict(dwell), "solver": solver.as_dict(), **(protocol or {})}
+    full = {"dwell": asdict(dwell), "solver": solver.as_dict(), "settle": check_settle(settle), **(protocol or {})}
     branches = {"up": tuple(values), "down": tuple(reversed(values))}
     return Continuation(name, model, model.params(base), param, branches, frequency_response_step, full)
 
@@ -350,6 +360,12 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
         ),
         "transient_periods": Column("1", "forcing periods integrated at this step before measuring", COUNT),
         "measure_periods": Column("1", "forcing periods over which max |x| is taken", COUNT),
+        SETTLED_AT: Column(
+            "1",
+            "the forcing period after which the step's transient was taken as settled on a periodic orbit, "
+            "the measured periods computed from that orbit (0: every period integrated)",
+            COUNT,
+        ),
         "f_before": Column(
             unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"
         ),
@@ -519,6 +535,7 @@ def frequency_response_study(
     param: str | None = None,
     dwell: Dwell = Dwell(),
     solver: Solver = SWEEP_SOLVER,
+    settle: float | None = SETTLE,
     coordinates: Sequence[str] | None = None,
     executor: Any = None,
     progress: bool = True,
@@ -540,8 +557,8 @@ def frequency_response_study(
         The frequencies (ascending), e.g. from :func:`frequency_values`.
     param
         The swept parameter (default: the model's forcing-frequency parameter).
-    dwell, solver
-        The protocol of each step.
+    dwell, solver, settle
+        The protocol of each step (:func:`frequency_response`).
     coordinates
         Coordinates tabulated and drawn (default: the model's observed coordinates).
     executor, progress
@@ -561,7 +578,7 @@ def frequency_response_study(
     """
     chosen = model.select(coordinates)
     sweep = frequency_response(
-        model, params, values, param=param, dwell=dwell, solver=solver, name=name, protocol=protocol
+        model, params, values, param=param, dwell=dwell, solver=solver, settle=settle, name=name, protocol=protocol
     )
     writer = Writer(name, model, sweep.base, out, table_format)
     raw = writer.run(sweep, executor=executor, progress=progress)
@@ -611,6 +628,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         metavar="HZ",
         help="below this forcing frequency (1/period) each step lasts as many seconds as there (default 1 Hz; 0: no bound)",
     )
+    settle_argument(p)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -637,6 +655,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         values=values,
         param=param,
         dwell=dwell,
+        settle=args.settle or None,
         coordinates=ctx.coordinates,
         executor=ctx.executor,
         progress=ctx.progress,

@@ -234,3 +234,36 @@ def test_an_angle_sweep_in_whole_degrees_tabulates_whole_degrees(tmp_path):
         degrees=True, executor=cf.ThreadPoolExecutor(1), progress=False,
     )  # fmt: skip
     assert sorted(result.tables["lyapunov_alpha"]["value_deg"]) == [30.0 * k for k in range(13)]
+
+
+def test_a_settled_frequency_response_step_is_the_closed_form_steady_state(tmp_path):
+    """The linear oscillator (Duffing with k3 ~ 0) settles within its dwell: the settled steps take the
+    measured periods from the orbit, and give X = F / sqrt((k1 - w^2)^2 + (c w)^2) as max |x| (to the
+    grid's cos(pi / 64)) and the same max |x| as every period integrated, to 1e-6."""
+    import concurrent.futures as cf
+
+    from analysis import load_model
+    from analysis.studies.bifurcation import SETTLE
+    from analysis.studies.frequency_response import Dwell, frequency_response_study
+
+    model = load_model("duffing")
+    linear = {"m": 1.0, "c": 0.4, "k1": 1.0, "k3": 1e-12, "F": 1.0}
+    values = (0.6, 0.8, 1.0, 1.2)
+
+    def response(settle):
+        result = frequency_response_study(
+            model, linear, tmp_path / str(settle), values=values, param="w", dwell=Dwell(180, 20, None),
+            settle=settle, executor=cf.ThreadPoolExecutor(2), progress=False, figure_stem=None,
+        )  # fmt: skip
+        table = result.tables["frequency_response"]
+        return table[table["coordinate"] == "x"].set_index(["sweep", "w"]).sort_index()
+
+    settled, integrated = response(SETTLE), response(None)
+    assert (settled["settled_at"] > 0).all() and (settled["settled_at"] < 180).all()
+    assert (integrated["settled_at"] == 0).all()
+    w = settled.index.get_level_values("w").to_numpy()
+    closed_form = 1.0 / np.hypot(1.0 - w**2, 0.4 * w)
+    assert np.all(settled["max_abs"] <= closed_form * (1 + 1e-6))
+    assert np.all(settled["max_abs"] >= closed_form * np.cos(np.pi / 64))
+    assert np.allclose(settled["max_abs"], integrated["max_abs"], rtol=1e-6, atol=0)
+    assert np.all(settled["strobe_spread"] < 1e-6 * closed_form)
