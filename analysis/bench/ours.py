@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..engine.build import BASE_COMPILE_ARGS, build
-from ..engine.integrate import run_segment
+from ..engine.integrate import levers, run_segment
 from ..engine.lyapunov import lyapunov_spectrum
 from ..engine.model import Model, load_model
 from ..engine.native import cdef, core_sources
@@ -165,7 +165,8 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     """Each speed lever off in turn: 400 s run at the default tolerance, and the error at t = 10 s.
 
     The levers: switching surfaces located (events), exponents frozen into the code,
-    ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion).
+    ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion),
+    crossings located to the resolution of t (:data:`~analysis.engine.integrate.LEVERS`).
 
     Parameters
     ----------
@@ -227,6 +228,16 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     rows.append(
         {
             "lever": "road sin/cos not shared (two sincos per RHS)",
+            "wall_s_best": t,
+            "error_t10": e,
+            "rhs_evaluations": n,
+        }
+    )
+    with levers(roots_to_resolution=0):
+        t, e, n = timing(model, Solver(), p)
+    rows.append(
+        {
+            "lever": "crossings located to 1e-14 of the step, not to the resolution of t",
             "wall_s_best": t,
             "error_t10": e,
             "rhs_evaluations": n,

@@ -39,7 +39,7 @@ STATUS = {
 }
 #: The integrator's speed levers (fields of ``hc_run``), all on by default. The benchmark switches
 #: each off in turn (:func:`levers`) to measure what it gains; nothing else should change them.
-LEVERS: dict[str, float] = {"land_on_rejection": 1, "restart_after_cut": 1}
+LEVERS: dict[str, float] = {"land_on_rejection": 1, "restart_after_cut": 1, "roots_to_resolution": 1}
 
 
 @contextlib.contextmanager

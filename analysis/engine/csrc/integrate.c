@@ -562,13 +562,19 @@ static int bracket_crossing(const interp_t *it, const system_t *s, int i, int ex
     return entered ? 0 : 2;
 }
 
-/* Root of g_i along the interpolant in [a, b] (Illinois), given its values at both ends. */
-static double locate(const interp_t *it, const system_t *s, int i, double a, double b, double fa, double fb)
+/* Root of g_i along the interpolant in [a, b] (Illinois), given its values at both ends, to the
+ * resolution of t (with run->roots_to_resolution): a bracket narrower than 8 ulp of t
+ * (time_slack) in time is as fine as the crossing time t_old + theta h can be represented, and
+ * near the root the sign of g_i is rounding noise, on which Illinois falls back to bisection.
+ * Without it, to a bracket of 1e-14 of the step (the bench's bench_levers.csv measures both). */
+static double locate(const hc_run *run, const interp_t *it, const system_t *s, int i, double a, double b, double fa,
+                     double fb)
 {
     double y[NS], g[NSW];
     int side = 0;
     if (on_side(fa) == on_side(fb)) return a; /* the start is already past: crossing at the start */
-    for (int iter = 0; iter < 100 && b - a > 1e-14; ++iter) {
+    const double resolution = run->roots_to_resolution ? fmax(1e-14, time_slack(it->t_old) / fabs(it->h)) : 1e-14;
+    for (int iter = 0; iter < 100 && b - a > resolution; ++iter) {
         double c = (fa * b - fb * a) / (fa - fb);
         if (!(c > a && c < b)) c = 0.5 * (a + b);
         interp_eval(it, it->t_old + c * it->h, y, NS);
@@ -974,7 +980,7 @@ static int first_crossing(dop_state *st, hc_run *run, const double *g1, unsigned
         if (found == 0) continue; /* a stage strayed, the solution did not: no crossing */
         if (found == 1) {
             if (on_side(fa) != expected || fa == 0.0) fa = expected ? DBL_MIN : -DBL_MIN;
-            th = locate(&st->it, &st->s, i, a, b, fa, fb);
+            th = locate(run, &st->it, &st->s, i, a, b, fa, fb);
         }
         if (th < *theta) {
             *theta = th;
@@ -1004,7 +1010,7 @@ static int target_landing(dop_state *st, hc_run *run, const double *g1)
         double a, b, fa, fb;
         if (bracket_crossing(&st->it, &st->s, i, expected, g0[i], g1[i], &a, &b, &fa, &fb) != 1) continue;
         if (on_side(fa) != expected || fa == 0.0) fa = expected ? DBL_MIN : -DBL_MIN;
-        const double theta = locate(&st->it, &st->s, i, a, b, fa, fb);
+        const double theta = locate(run, &st->it, &st->s, i, a, b, fa, fb);
         if (theta < theta_first) {
             theta_first = theta;
             first = i;
