@@ -161,12 +161,20 @@ def bench_rhs_cost(model: Model, n_calls: int = 2_000_000) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: The integrator's levers (:data:`~analysis.engine.integrate.LEVERS`), each switched off in a row of bench_levers.csv.
+INTEGRATOR_LEVERS = {
+    "land_on_rejection": "a rejected step across a landing surface (a spring, a tyre touching down) shrunk, not redone to end on it",
+    "restart_after_cut": "the step after a cut at a branch surface (a damper, a stop) not bounded by the new branch's starting-step estimate",
+    "roots_to_resolution": "crossings located to 1e-14 of the step, not to the resolution of t",
+}
+
+
 def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats: int) -> pd.DataFrame:
     """Each speed lever off in turn: 400 s run at the default tolerance, and the error at t = 10 s.
 
     The levers: switching surfaces located (events), exponents frozen into the code,
-    ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion),
-    crossings located to the resolution of t (:data:`~analysis.engine.integrate.LEVERS`).
+    ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion), and
+    the integrator's own (:data:`INTEGRATOR_LEVERS`).
 
     Parameters
     ----------
@@ -233,16 +241,10 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
             "rhs_evaluations": n,
         }
     )
-    with levers(roots_to_resolution=0):
-        t, e, n = timing(model, Solver(), p)
-    rows.append(
-        {
-            "lever": "crossings located to 1e-14 of the step, not to the resolution of t",
-            "wall_s_best": t,
-            "error_t10": e,
-            "rhs_evaluations": n,
-        }
-    )
+    for lever, label in INTEGRATOR_LEVERS.items():
+        with levers(**{lever: 0}):
+            t, e, n = timing(model, Solver(), p)
+        rows.append({"lever": label, "wall_s_best": t, "error_t10": e, "rhs_evaluations": n})
     frame = pd.DataFrame(rows)
     frame["slowdown_vs_default"] = frame["wall_s_best"] / base[0]
     return frame

@@ -230,3 +230,11 @@ def test_step_attribution_of_a_smooth_model_charges_nothing_to_crossings():
     assert table["excess_accepted_per_period"].item() == 0.0 and table["time_share"].item() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="periods=0"):
         step_attribution(duffing, duffing.default_params(), Solver(), periods=0)
+
+
+def test_every_integrator_lever_has_a_bench_row():
+    """Each lever of the integrator is switched off in bench_levers.csv (so what it gains is measured)."""
+    from analysis.bench.ours import INTEGRATOR_LEVERS
+    from analysis.engine.integrate import LEVERS
+
+    assert set(INTEGRATOR_LEVERS) == set(LEVERS)
