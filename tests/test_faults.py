@@ -663,6 +663,8 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["lyapunov", "--transient", "-1"], "argument --transient: -1 is not allowed: give an integer >= 0"),
         (["convergence", "--section-periods", "0"], "argument --section-periods: 0 is not allowed"),
         (["frequency-response", "--step", "0"], "argument --step: 0 is not allowed: give a positive number"),
+        (["frequency-response", "--settle", "-1"],
+         "argument --settle: -1 is not allowed: give a distance in (0, 0.001], or 0 for none"),
         (["timeseries", "--samples", "0"], "argument --samples: 0 is not allowed"),
     ],
 )  # fmt: skip

@@ -30,10 +30,10 @@ from ..engine.model import Model, load_model
 from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, Sweep, linspace, run
 from ..engine.workers import process_pool
-from ..paper.constants import DWELLS, FIG3_DWELL, FIG3_RANGE
+from ..paper.constants import DWELLS, FIG3_RANGE, study_dwell
 from ..studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from ..studies.chaos_map import chaos_map
-from ..studies.frequency_response import Dwell, frequency_response, frequency_values
+from ..studies.frequency_response import frequency_response, frequency_values
 
 #: The standard chaos map: 161 frequencies (2 ... 6 Hz) x 144 phases (0 ... 357.5 degrees).
 STANDARD_MAP = (161, 144)
@@ -311,8 +311,7 @@ def bench_long_dwell() -> list[dict[str, Any]]:
     """
     model = load_model("halfcar")
     values = frequency_values(*FIG3_RANGE)
-    measure = FIG3_DWELL.measure_periods
-    dwell = Dwell(DWELLS[-1] - measure, measure, FIG3_DWELL.floor_frequency)
+    dwell = study_dwell(DWELLS[-1])
     work = f"h: Fig. 3 sweep ({len(values)} frequencies up and down, {DWELLS[-1]} periods a step), 2 workers"
     rows = []
     for settle in (SETTLE, None):

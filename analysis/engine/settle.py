@@ -1,8 +1,9 @@
-"""A run from rest measured over its last periods, cut short once it has settled on a periodic orbit.
+"""A run measured over its last periods, cut short once it has settled on a periodic orbit.
 
-The sweeps' protocol (the paper's) integrates ``periods`` forcing periods from rest and measures
-the last ``keep`` of them: their strobe states, ``max |y_i|``, and the largest Lyapunov exponent
-of one tangent vector re-normalised every period. :func:`measure_window` runs it.
+The sweeps' protocol (the paper's) integrates ``periods`` forcing periods from rest (a frequency
+response's step: from the previous step's end state) and measures the last ``keep`` of them:
+their strobe states, ``max |y_i|``, and the largest Lyapunov exponent of one tangent vector
+re-normalised every period. :func:`measure_window` runs it.
 
 With ``settle`` set, the transient is one run that the integrator ends early where the strobe
 states repeat with some period ``m`` (at most ``max_period``, to 1e-3 of each state's largest
@@ -102,7 +103,7 @@ class Orbit:
 
 @dataclass
 class Window:
-    """What the last ``keep`` periods of a run from rest yield.
+    """What the last ``keep`` periods of a run yield.
 
     Attributes
     ----------
@@ -116,6 +117,9 @@ class Window:
         Rows ``(t, accumulated log stretch)`` at each re-normalisation (with ``lyapunov``).
     orbit : Orbit or None
         The periodic orbit the window was computed from, or None if it was integrated.
+    start, end : numpy.ndarray
+        The states at the window's start (the end of the transient) and at its end: the
+        integrator's own end state, or the orbit's.
     h : float
         The last step size of the integrated window, to go on from (0 when computed from the
         orbit: the next run chooses its own).
@@ -126,6 +130,8 @@ class Window:
     log_r: float
     history: np.ndarray | None
     orbit: Orbit | None
+    start: np.ndarray
+    end: np.ndarray
     h: float = 0.0
 
     def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
@@ -335,9 +341,9 @@ class _Run:
         )
         maxabs = seg.maxabs if self.max_per_period > 0 else None
         if tangent is None:
-            return Window(seg.samples, maxabs, 0.0, None, None, seg.h)
+            return Window(seg.samples, maxabs, 0.0, None, None, y, seg.y, seg.h)
         history = tangent.history[: tangent.n_history].copy()
-        return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None, seg.h)
+        return Window(seg.samples, maxabs, float(tangent.log_r[0]), history, None, y, seg.y, seg.h)
 
     def traverse(self, k: int, y: np.ndarray, m: int, h: float, *, finer: bool = False) -> tuple:
         """m periods from the end of period k, with the one-period Jacobians.
@@ -492,8 +498,9 @@ def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) 
     index = (phase + np.arange(keep)) % m
     samples = orbit.states[index]
     maxabs = orbit.maxabs[np.unique(index)].max(axis=0) if orbit.maxabs is not None else None
+    start = orbit.states[(phase - 1) % m]  # the state at the end of period `first`
     if not lyapunov:
-        return Window(samples, maxabs, 0.0, None, orbit)
+        return Window(samples, maxabs, 0.0, None, orbit, start, samples[-1])
     v = np.zeros(run.model.n_state)
     v[0] = 1.0
     logs = np.empty(keep)
@@ -504,4 +511,4 @@ def _from_orbit(run: _Run, orbit: Orbit, first: int, keep: int, lyapunov: bool) 
         v /= norm
     times = (first + 1 + np.arange(keep)) * run.period
     history = np.column_stack([times, np.cumsum(logs)])
-    return Window(samples, maxabs, float(history[-1, 1]), history, orbit)
+    return Window(samples, maxabs, float(history[-1, 1]), history, orbit, start, samples[-1])

@@ -41,6 +41,25 @@ FIG3_RANGE = (0.01, 6.0, 0.01)
 FIG3_DWELL = Dwell(transient_periods=80, measure_periods=20, floor_frequency=1.0)
 #: The dwells of the dwell study (periods per step, the last 20 measured in each).
 DWELLS = (50, 100, 200, 400)
+
+
+def study_dwell(periods: int) -> Dwell:
+    """The dwell study's dwell of ``periods`` a step: Fig. 3's, with as many periods in all.
+
+    Parameters
+    ----------
+    periods : int
+        Forcing periods per step, transient and measured (more than Fig. 3's measured ones).
+
+    Returns
+    -------
+    Dwell
+        Fig. 3's measured periods and floor frequency, the rest transient.
+    """
+    measure = FIG3_DWELL.measure_periods
+    return Dwell(periods - measure, measure, FIG3_DWELL.floor_frequency)
+
+
 #: Figs. 4-6: 1440 periods (0 ... 400 s at 3.6 Hz) from zero initial conditions, the last 250 kept.
 SECTION_PERIODS, SECTION_KEEP = 1440, 250
 #: Fig. 4's damping set (Section 3): c_r2d fixed at 360 kg/s while c_r2u varies over 0 ... 3000 kg/s.

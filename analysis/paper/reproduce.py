@@ -26,7 +26,6 @@ from ..studies.chaos_map import chaos_map_study
 from ..studies.convergence import convergence_study
 from ..studies.diagnostics import diagnostics_study
 from ..studies.frequency_response import (
-    Dwell,
     dwell_figure,
     frequency_response_study,
     frequency_values,
@@ -92,7 +91,7 @@ def dwell_study(
             out / "dwell",
             values=frequency_values(start, stop, step),
             param="f",
-            dwell=Dwell(dwell - measure, measure, C.FIG3_DWELL.floor_frequency),
+            dwell=C.study_dwell(dwell),
             coordinates=C.COORDINATES,
             executor=executor,
             progress=progress,

@@ -38,6 +38,13 @@ SWEEP_SOLVER = Solver("dop853", 1e-7, 1e-9)
 SETTLE = 1e-6
 #: The column that says where a point's window came from (0: integrated; else the period it settled at).
 SETTLED_AT = "settled_at"
+#: What it holds (in the bifurcation, chaos-map and frequency-response tables).
+SETTLED_AT_COLUMN = Column(
+    "1",
+    "the forcing period after which the measured periods were computed from the stable periodic orbit the run "
+    "had settled on (0: every period integrated)",
+    COUNT,
+)
 
 
 def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
@@ -79,12 +86,7 @@ def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
         "motion": Column(
             "-", "period-<n>; chaotic (lambda1 above three standard errors); quasi-periodic or long period; or failed"
         ),
-        SETTLED_AT: Column(
-            "1",
-            "the forcing period after which the kept window was computed from the stable periodic orbit the run "
-            "had settled on (0: every period integrated)",
-            COUNT,
-        ),
+        SETTLED_AT: SETTLED_AT_COLUMN,
     }
 
 

@@ -13,8 +13,8 @@ As in the sweeps, a step whose transient settles on a stable periodic orbit (to 
 each state's amplitude at the start of the measured periods, :mod:`analysis.engine.settle`)
 takes the measured periods from that orbit instead of integrating the rest of the dwell; the
 column ``settled_at`` says where (0: every period integrated). A step near a jump, whose
-transient has not died out by the end of the dwell, cannot pass that test and is integrated
-in full, so the dwell still decides what the sweep finds there.
+transient has not died out by the start of the measured periods, cannot pass that test and is
+integrated in full, so the dwell still decides what the sweep finds there.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
-from .bifurcation import SETTLE, SETTLED_AT, SWEEP_SOLVER, check_sweep_ends, settle_argument
+from .bifurcation import SETTLE, SETTLED_AT, SETTLED_AT_COLUMN, SWEEP_SOLVER, check_sweep_ends, settle_argument
 from .options import positive_float, positive_int
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
@@ -99,8 +99,6 @@ def frequency_response_step(
 ) -> tuple[pd.DataFrame, Any]:
     """One frequency: dwell from the carried state; ``max |x|`` and strobe spread over the measured periods.
 
-    The strobe spread is over the states at the ends of the measured periods.
-
     Parameters
     ----------
     model : Model
@@ -136,7 +134,8 @@ def frequency_response_step(
         settle=protocol.get("settle"),
     )
     coords = model.coordinates
-    spread = window.samples.max(axis=0) - window.samples.min(axis=0)
+    strobe = np.vstack([window.start, window.samples])  # the measured periods' strobe times, both ends
+    spread = strobe.max(axis=0) - strobe.min(axis=0)
     frame = pd.DataFrame(
         {
             "coordinate": list(coords),
@@ -147,10 +146,9 @@ def frequency_response_step(
             SETTLED_AT: window.orbit.start if window.orbit is not None else 0,
         }
     )
-    end = window.samples[-1]
-    for name, value in zip(model.state_names, end):  # the attractor reached (split off by split_response)
+    for name, value in zip(model.state_names, window.end):  # the attractor reached (split off by split_response)
         frame[f"end_{name}"] = value
-    return frame, {"y": end.tolist(), "h": window.h}
+    return frame, {"y": window.end.tolist(), "h": window.h}
 
 
 #: The measured columns of a step's rows (:func:`frequency_response_step`), after ``coordinate``.
@@ -356,16 +354,11 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
             "max |coordinate| over the measured periods (dense output, samples_per_period points a period)", "max |x|"
         ),
         "strobe_spread": per_row(
-            "max - min of the coordinate at the strobe times t = kT of the measured periods (0: period-1)"
+            "max - min of the coordinate at the strobe times t = kT that begin and end the measured periods (0: period-1)"
         ),
         "transient_periods": Column("1", "forcing periods integrated at this step before measuring", COUNT),
         "measure_periods": Column("1", "forcing periods over which max |x| is taken", COUNT),
-        SETTLED_AT: Column(
-            "1",
-            "the forcing period after which the step's transient was taken as settled on a periodic orbit, "
-            "the measured periods computed from that orbit (0: every period integrated)",
-            COUNT,
-        ),
+        SETTLED_AT: SETTLED_AT_COLUMN,
         "f_before": Column(
             unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"
         ),

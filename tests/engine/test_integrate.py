@@ -170,6 +170,21 @@ def test_events_and_plain_stepping_agree(halfcar):
     assert np.abs(a - b).max() < 1e-8
 
 
+def test_crossings_to_the_resolution_of_t_change_nothing_but_rounding(halfcar):
+    """The roots_to_resolution lever stops the root search at 8 ulp of t instead of 1e-14 of the step:
+    10 s at the default tolerances cross the same surfaces, and end within 1e-10 of the run without it."""
+    from analysis.engine.integrate import levers
+
+    p = halfcar.default_params()
+    w, period = halfcar.work(p), halfcar.forcing_period(p)
+    runs = {}
+    for lever in (1, 0):
+        with levers(roots_to_resolution=lever):
+            runs[lever] = run_segment(halfcar, w, 0.0, np.zeros(8), 10.0, Solver(), period=period)
+    assert runs[1].n_events == runs[0].n_events > 30
+    assert np.abs(runs[1].y - runs[0].y).max() < 1e-10 * np.abs(runs[0].y).max()
+
+
 def test_divergence_is_an_error_with_time_and_state(models):
     model = models["duffing"]
     with pytest.raises(IntegrationError) as info:

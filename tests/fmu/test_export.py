@@ -185,3 +185,14 @@ def test_cli_export_fmu(tmp_path, capsys):
     assert main(["export-fmu", "--model", "duffing", "--out", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().out
     assert validate_fmu(str(out)) == []
+
+
+def test_the_co_simulation_step_runs_the_integrator_with_the_engines_levers():
+    """The FMU's DoStep fills the integrator's run itself: every lever of the engine must be set as the engine sets it."""
+    from pathlib import Path
+
+    from analysis.engine.integrate import LEVERS
+
+    wrapper = (Path(__file__).resolve().parents[2] / "analysis" / "fmu" / "csrc" / "fmi2_wrapper.c").read_text()
+    for lever, value in LEVERS.items():
+        assert f"run.{lever} = {int(value)};" in wrapper, lever

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
@@ -267,3 +268,54 @@ def test_a_settled_frequency_response_step_is_the_closed_form_steady_state(tmp_p
     assert np.all(settled["max_abs"] >= closed_form * np.cos(np.pi / 64))
     assert np.allclose(settled["max_abs"], integrated["max_abs"], rtol=1e-6, atol=0)
     assert np.all(settled["strobe_spread"] < 1e-6 * closed_form)
+
+
+def test_a_settled_frequency_response_keeps_the_hysteresis(tmp_path):
+    """A hardening Duffing oscillator: the up sweep stays on the resonant branch to 1.2 rad/s and jumps down,
+    the down sweep jumps up below 1.2; the state each step carries decides which. With settled orbits the
+    sweeps find the same branches and jumps, and max |x| within 1e-6 of every period integrated."""
+    import concurrent.futures as cf
+
+    from analysis import load_model
+    from analysis.studies.bifurcation import SETTLE
+    from analysis.studies.frequency_response import Dwell, frequency_response_study
+
+    hardening = {"m": 1.0, "c": 0.1, "k1": 1.0, "k3": 0.1, "F": 0.3}
+    values = tuple(np.round(np.arange(1.0, 1.401, 0.05), 2))
+    runs = {}
+    for settle in (SETTLE, None):
+        runs[settle] = frequency_response_study(
+            load_model("duffing"), hardening, tmp_path / str(settle), values=values, param="w",
+            dwell=Dwell(180, 20, None), settle=settle, executor=cf.ThreadPoolExecutor(2), progress=False,
+            figure_stem=None,
+        )  # fmt: skip
+    table = {s: r.tables["frequency_response"].set_index(["sweep", "w"]).sort_index() for s, r in runs.items()}
+    settled, integrated = table[SETTLE], table[None]
+    assert (settled["settled_at"] > 0).mean() > 0.8
+    assert settled.loc[("up", 1.2), "max_abs"] > 3 * settled.loc[("down", 1.2), "max_abs"]  # two branches at 1.2
+    assert np.allclose(settled["max_abs"], integrated["max_abs"], rtol=1e-6, atol=0)
+    jumps = {s: r.data["jumps"][["sweep", "f_before", "f_after"]].values.tolist() for s, r in runs.items()}
+    assert jumps[SETTLE] == jumps[None] == [["up", 1.2, 1.25], ["down", 1.2, 1.15]]
+
+
+def test_a_frequency_response_step_without_settling_is_the_dwell_integrated(models):
+    """settle=None: the step is the transient, then the measured periods, integrated as two runs by hand."""
+    from analysis.engine.integrate import Grid, run_segment
+    from analysis.studies.bifurcation import SWEEP_SOLVER
+    from analysis.studies.frequency_response import Dwell, frequency_response_step
+
+    model = models["halfcar"]
+    params = model.params(f=2.0)
+    protocol = {"dwell": asdict(Dwell(8, 4, None, 16)), "solver": SWEEP_SOLVER.as_dict(), "settle": None}
+    rows, carried = frequency_response_step(model, params, protocol, None)
+    w, period = model.work(params), model.forcing_period(params)
+    first = run_segment(model, w, 0.0, np.zeros(model.n_state), 8 * period, SWEEP_SOLVER, period=period)
+    second = run_segment(
+        model, w, first.t, first.y, 12 * period, SWEEP_SOLVER, period=period, h=first.h,
+        samples=Grid(8 * period, period, 5), maxgrid=Grid(8 * period, period / 16, 4 * 16 + 1),
+    )  # fmt: skip
+    n = len(model.coordinates)
+    assert rows["max_abs"].tolist() == second.maxabs[:n].tolist()
+    spread = second.samples.max(axis=0) - second.samples.min(axis=0)
+    assert np.allclose(rows["strobe_spread"], spread[:n], rtol=1e-12, atol=0)
+    assert carried["y"] == second.y.tolist() and carried["h"] == second.h

@@ -563,17 +563,20 @@ static int bracket_crossing(const interp_t *it, const system_t *s, int i, int ex
 }
 
 /* Root of g_i along the interpolant in [a, b] (Illinois), given its values at both ends, to the
- * resolution of t (with run->roots_to_resolution): a bracket narrower than 8 ulp of t
- * (time_slack) in time is as fine as the crossing time t_old + theta h can be represented, and
- * near the root the sign of g_i is rounding noise, on which Illinois falls back to bisection.
- * Without it, to a bracket of 1e-14 of the step (the bench's bench_levers.csv measures both). */
+ * resolution of t (with run->roots_to_resolution): a bracket of 8 ulp of the step's end time is
+ * as fine as the crossing time t_old + theta h can be represented (and below h_tiny, so a crossing
+ * that close to the step's start still counts as one at the start); nearer the root the sign of
+ * g_i is rounding noise, on which Illinois falls back to bisection. Without it, to a bracket of
+ * 1e-14 of the step (the bench's bench_levers.csv measures both). */
 static double locate(const hc_run *run, const interp_t *it, const system_t *s, int i, double a, double b, double fa,
                      double fb)
 {
     double y[NS], g[NSW];
     int side = 0;
     if (on_side(fa) == on_side(fb)) return a; /* the start is already past: crossing at the start */
-    const double resolution = run->roots_to_resolution ? fmax(1e-14, time_slack(it->t_old) / fabs(it->h)) : 1e-14;
+    const double t_far = fmax(fabs(it->t_old), fabs(it->t_old + it->h));
+    const double ulp = nextafter(t_far, INFINITY) - t_far;
+    const double resolution = run->roots_to_resolution ? fmax(1e-14, 8.0 * ulp / fabs(it->h)) : 1e-14;
     for (int iter = 0; iter < 100 && b - a > resolution; ++iter) {
         double c = (fa * b - fb * a) / (fa - fb);
         if (!(c > a && c < b)) c = 0.5 * (a + b);

@@ -44,7 +44,7 @@ typedef struct {
     int restart_after_cut; /* adaptive with events: after a cut at a branch surface, bound the next step
                               by the starting-step estimate on the new branch (1) or not (0) */
     int roots_to_resolution; /* adaptive with events: locate a crossing to the resolution of t, 8 ulp
-                                (1), or to 1e-14 of the step (0) */
+                                of the step's end time (1), or to 1e-14 of the step (0) */
     int subtract_singular; /* adaptive with events: near a spring's zero crossing, integrate
                               u = y - Pi(t), the solution less the part its sgn(D)|D|^n drives (1),
                               or y itself (0; the default) */

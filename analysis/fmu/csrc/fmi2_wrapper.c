@@ -642,6 +642,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     run.h = d->h_next;
     run.events = 1;
     run.land_on_rejection = 1; /* as analysis.engine.integrate.LEVERS */
+    run.restart_after_cut = 1;
     run.roots_to_resolution = 1;
     run.state_bound = 1e6;     /* the defaults of analysis.engine.solver.Solver */
     run.period = derived[0];
