@@ -296,13 +296,18 @@ def _periodic(label: str) -> bool:
     return label.startswith("period-")
 
 
-def _borderline(per_value: pd.DataFrame) -> int:
-    """The values with no period whose lambda_1 lies within one standard error of the chaos threshold."""
+def _fragile_mask(per_value: pd.DataFrame) -> np.ndarray:
+    """Per value: no period, and lambda_1 within one standard error of the chaos threshold (3 standard errors)."""
     if "lambda1" not in per_value or "lambda1_stderr" not in per_value:
-        return 0
+        return np.zeros(len(per_value), dtype=bool)
     no_period = ~per_value["motion"].astype(str).map(_periodic)
     distance = (per_value["lambda1"] - 3 * per_value["lambda1_stderr"]).abs()
-    return int((no_period & (distance < per_value["lambda1_stderr"])).sum())
+    return (no_period & (distance < per_value["lambda1_stderr"])).to_numpy()
+
+
+def _borderline(per_value: pd.DataFrame) -> int:
+    """The values with no period whose lambda_1 lies within one standard error of the chaos threshold."""
+    return int(_fragile_mask(per_value).sum())
 
 
 def _fragile(per_value: pd.DataFrame) -> str:
@@ -315,7 +320,9 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     A value labelled neither periodic nor chaotic (no period found, and lambda_1 not above three
     standard errors) is not evidence of periodic motion: on a 250-period window such labels
     sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
-    value next to a chaotic one.
+    value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 within one standard
+    error of the threshold) evidence of chaos: resampling the window (or the last bits of the
+    integration) flips it, so a pair whose chaotic value is fragile is counted apart.
 
     Parameters
     ----------
@@ -329,18 +336,28 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     """
     motion = per_value["motion"].tolist()
     values = per_value["value"].to_numpy()
-    pairs = [
-        (values[i], values[i + 1])
-        for i in range(len(motion) - 1)
-        if {motion[i] == "chaotic", motion[i + 1] == "chaotic"} == {True, False}
-        and (_periodic(motion[i]) or _periodic(motion[i + 1]))
-    ]
+    fragile = _fragile_mask(per_value)
+    pairs: list[tuple[float, float]] = []
+    fragile_pairs: list[tuple[float, float]] = []
+    for i in range(len(motion) - 1):
+        pair = (i, i + 1)
+        chaotic_end = [j for j in pair if motion[j] == "chaotic"]
+        if len(chaotic_end) == 1 and any(_periodic(motion[j]) for j in pair):
+            (fragile_pairs if fragile[chaotic_end[0]] else pairs).append((values[i], values[i + 1]))
     step = _step(values) if len(values) > 1 else math.nan
     chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
     periodic = [v for v, m in zip(values, motion) if _periodic(m)]
     counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic ({_fragile(per_value)})"
+    aside = (
+        f"; {_count(len(fragile_pairs), 'more pair')} on a fragile chaotic label, e.g. "
+        f"{fragile_pairs[0][0]:.0f} -> {fragile_pairs[0][1]:.0f} kg/s"
+        if fragile_pairs
+        else ""
+    )
     if pairs:
-        ours = f"{counts}; {_count(len(pairs), 'neighbouring pair')} one {step:.0f} kg/s step apart, periodic at one and chaotic at the other, e.g. {pairs[0][0]:.0f} -> {pairs[0][1]:.0f} kg/s"
+        ours = f"{counts}; {_count(len(pairs), 'neighbouring pair')} one {step:.0f} kg/s step apart, periodic at one and chaotic at the other, e.g. {pairs[0][0]:.0f} -> {pairs[0][1]:.0f} kg/s{aside}"
+    elif fragile_pairs:
+        ours = f"{counts}; periodic next to chaotic only where the chaotic label is fragile: {_count(len(fragile_pairs), 'pair')}, e.g. {fragile_pairs[0][0]:.0f} -> {fragile_pairs[0][1]:.0f} kg/s"
     elif chaotic and periodic:
         gap = min(abs(a - b) for a in chaotic for b in periodic)
         ours = f"{counts}; no periodic value next to a chaotic one: the nearest are {gap:.0f} kg/s ({gap / step:.0f} steps) apart, with values neither periodic nor chaotic between"
@@ -351,8 +368,8 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
         '"the periodic responses of the model may jump to chaotic one even there is only a small change in damping coefficients"',
         ours,
         REPRODUCED if pairs else (PARTLY if chaotic and periodic else NOT),
-        "reproduced if some pair of neighbouring values (one step of the diagram) is periodic (period-n) at one and chaotic at the other; "
-        "partly if the diagram holds both but never side by side",
+        "reproduced if some pair of neighbouring values (one step of the diagram) is periodic (period-n) at one and chaotic at the other, "
+        "the chaotic label not fragile; partly if the diagram holds both but never side by side, or only with a fragile chaotic label",
     )
 
 

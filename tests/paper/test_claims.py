@@ -251,3 +251,17 @@ def test_a_range_no_sweep_spans_is_read_from_the_sweep_with_most_values_there_or
         .ours.split("; ")[1]
         .startswith("288-360 deg in 10 deg steps: 3 chaotic values")
     )
+
+
+def test_a_periodic_value_next_to_a_fragile_chaotic_label_is_no_evidence_of_the_jump():
+    """Fig. 4's rule: a chaotic label within one standard error of the threshold flips when resampled,
+    so a period-n value beside it makes the verdict partly, not reproduced; beside a robust one it does."""
+    motions = ["quasi-periodic or long period", "chaotic", "period-28", "quasi-periodic or long period"]
+    stderr = [0.05, 0.068, 0.03, 0.05]
+    fragile = per_value(motions).assign(lambda1=[0.1, 0.2245, -0.02, 0.05], lambda1_stderr=stderr)  # 3.3 sigma
+    claim = r.claim_damping_sensitivity(fragile)
+    assert claim.verdict == r.PARTLY
+    assert "only where the chaotic label is fragile: 1 pair, e.g. 1000 -> 2000 kg/s" in claim.ours
+    robust = fragile.assign(lambda1=[0.1, 0.40, -0.02, 0.05])  # 5.9 sigma
+    claim = r.claim_damping_sensitivity(robust)
+    assert claim.verdict == r.REPRODUCED and "fragile chaotic label" not in claim.ours
