@@ -305,13 +305,8 @@ def _fragile_mask(per_value: pd.DataFrame) -> np.ndarray:
     return (no_period & (distance < per_value["lambda1_stderr"])).to_numpy()
 
 
-def _borderline(per_value: pd.DataFrame) -> int:
-    """The values with no period whose lambda_1 lies within one standard error of the chaos threshold."""
-    return int(_fragile_mask(per_value).sum())
-
-
 def _fragile(per_value: pd.DataFrame) -> str:
-    return f"{_count(_borderline(per_value), 'label')} fragile: no period and lambda_1 within one standard error of the 3-standard-error threshold"
+    return f"{_count(int(_fragile_mask(per_value).sum()), 'label')} fragile: no period and lambda_1 within one standard error of the 3-standard-error threshold"
 
 
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
