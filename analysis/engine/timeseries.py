@@ -248,6 +248,9 @@ class CorrelationDimension:
         The embedding and the Theiler window (samples).
     n_points, n_reference : int
         Delay vectors and reference points.
+    reference_points : numpy.ndarray
+        The reference points behind each radius's ``C(r)``: ``n_reference``, or fewer at the
+        saturated radii (see :func:`correlation_dimension`'s ``saturated_reference``).
     """
 
     d2: float
@@ -261,6 +264,7 @@ class CorrelationDimension:
     theiler: int
     n_points: int
     n_reference: int
+    reference_points: np.ndarray
 
 
 def correlation_sum(
@@ -345,6 +349,7 @@ def correlation_dimension(
     min_pairs: int = 2000,
     c_max: float = 0.1,
     window: int = 8,
+    saturated_reference: int | None = 500,
     seed: int = 0,
 ) -> CorrelationDimension:
     """D2 from the slope of log C(r) against log r in the scaling region.
@@ -356,6 +361,13 @@ def correlation_dimension(
     at the size of the attractor). ``error`` is the larger of the fit's
     standard error and half the spread of local slopes in the region.
     ``theiler`` defaults to the delay times the dimension.
+
+    Counting the pairs at the large radii, where ``C(r)`` nears 1, is most of the cost, and
+    those radii are never fitted. So a first count with ``saturated_reference`` reference
+    points finds the radii where ``C(r) > 1.25 c_max``; their ``C(r)`` is that count's (its
+    relative sampling error about ``1 / sqrt(saturated_reference * C)``, a few percent, there
+    only to draw the curve), and every other radius is counted with ``n_reference`` points.
+    ``reference_points`` says which is which.
 
     Parameters
     ----------
@@ -379,6 +391,9 @@ def correlation_dimension(
         Largest usable C(r).
     window : int, optional
         Radii in the scaling region.
+    saturated_reference : int or None, optional
+        Reference points of the first count, which picks the saturated radii and gives their
+        ``C(r)`` (None, or at least ``n_reference``: every radius counted with ``n_reference``).
     seed : int, optional
         Seed of the reference draw.
 
@@ -397,11 +412,29 @@ def correlation_dimension(
     size = float(np.max(np.ptp(points, axis=0)))
     # from well below the typical nearest-neighbour distance to the attractor's extent
     radii = np.geomspace(size * 1e-4, size, n_radii)
-    c = correlation_sum(points, radii, theiler=theiler, n_reference=n_reference, seed=seed)
     n_ref = n if n_reference is None else min(n, n_reference)
-    usable = (c * n_ref * n >= min_pairs) & (c <= c_max) & (c > 0)
+    c, refs = _two_draw_correlation_sum(points, radii, theiler, n_ref, saturated_reference, 1.25 * c_max, seed)
+    usable = (c * refs * n >= min_pairs) & (c <= c_max) & (c > 0)
     d2, error, region, slopes = _fit_scaling_region(radii, c, usable, fit_range, window)
-    return CorrelationDimension(d2, error, region, radii, c, slopes, dim, delay, theiler, n, n_ref)
+    return CorrelationDimension(d2, error, region, radii, c, slopes, dim, delay, theiler, n, n_ref, refs)
+
+
+def _two_draw_correlation_sum(
+    points: np.ndarray, radii: np.ndarray, theiler: int, n_ref: int, n_few: int | None, saturated: float, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``C(r)`` with ``n_ref`` reference points, except where ``n_few`` of them give ``C(r) > saturated``.
+
+    Returns ``C(r)`` and the number of reference points behind each radius.
+    """
+    refs = np.full(len(radii), n_ref)
+    if n_few is None or _positive_int(n_few, "saturated_reference") >= n_ref:
+        return correlation_sum(points, radii, theiler=theiler, n_reference=n_ref, seed=seed), refs
+    c = correlation_sum(points, radii, theiler=theiler, n_reference=n_few, seed=seed + 1)
+    dense = c <= saturated
+    refs[~dense] = n_few
+    if dense.any():
+        c[dense] = correlation_sum(points, radii[dense], theiler=theiler, n_reference=n_ref, seed=seed)
+    return c, refs
 
 
 def _fit_scaling_region(

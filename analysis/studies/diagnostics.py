@@ -181,6 +181,9 @@ def diagnostics_columns(reference_name: str = "reference") -> dict[str, Column]:
         "correlation_sum": Column("1", "correlation sum C(r): fraction of point pairs closer than r", ESTIMATE),
         "local_slope": Column("1", "d log C / d log r between neighbouring radii", ESTIMATE),
         "in_fit": Column("-", "whether r lies in the fitted scaling region"),
+        "reference_points": Column(
+            "1", "reference points behind C(r) (fewer at the saturated radii, which are never fitted)", COUNT
+        ),
         "evolution": Column("1", "evolution step of Wolf's algorithm", COUNT),
         "lambda_bits": Column("bit/s", "Wolf's running estimate after this many evolutions", ESTIMATE),
         "t": Column("s", "time since the pairs of nearest neighbours started", EXACT),
@@ -274,6 +277,7 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
                     "correlation_sum": r["d2"].correlation_sum,
                     "local_slope": r["d2"].local_slopes,
                     "in_fit": (r["d2"].radii >= r["d2"].fit_range[0]) & (r["d2"].radii <= r["d2"].fit_range[1]),
+                    "reference_points": r["d2"].reference_points,
                 }
             )
             for c, r in results.items()

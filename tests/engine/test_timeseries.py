@@ -108,6 +108,21 @@ def test_correlation_sum_equals_brute_force_with_theiler_window():
     assert ts.correlation_sum(points, radii, theiler=theiler) == pytest.approx(brute, rel=1e-12)
 
 
+def test_saturated_radii_come_from_the_small_draw_and_change_nothing_fitted(henon_x):
+    """Radii up to 1.25 c_max are counted exactly as with every reference point; the rest agree
+    with that full count within the small draw's sampling error, and D2 is the same."""
+    full = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=None)
+    quick = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=500)
+    few = quick.reference_points == 500
+    assert few.any() and not few.all()
+    assert np.all(quick.reference_points[~few] == full.n_reference)
+    np.testing.assert_array_equal(quick.correlation_sum[~few], full.correlation_sum[~few])
+    assert np.all(full.correlation_sum[few] > 0.1) and np.all(full.correlation_sum[~few] <= 0.125 * 1.05)
+    # relative sampling error of 500 reference points at C >= 0.1: about 1 / sqrt(500 * 0.1) = 0.14 at most
+    assert quick.correlation_sum[few] == pytest.approx(full.correlation_sum[few], rel=0.14)
+    assert (quick.d2, quick.error, quick.fit_range) == (full.d2, full.error, full.fit_range)
+
+
 def test_mutual_information_of_noise_and_of_a_sine():
     noise = np.random.default_rng(2).normal(size=50000)
     ami = ts.mutual_information(noise, 5, bins=16)
