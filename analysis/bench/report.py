@@ -115,22 +115,29 @@ def work_precision_figure(table: pd.DataFrame, stem: Path) -> list[Path]:
     return save(fig, stem)
 
 
+#: The 400 s run's target [s] at error <= :data:`TARGET_ERROR` at t = 10 s, held against the
+#: fastest of our settings in (b) that reaches that error.
+TARGET_400S = 0.040
+TARGET_ERROR = 1e-6
 #: issue targets the throughput rows are held against: (work prefix, setting, column, target, unit)
 THROUGHPUT_TARGETS = (
-    ("h: 400 s run", "halfcar", "wall_s", 0.040, "s"),
+    ("h: 400 s run", "halfcar", "wall_s", TARGET_400S, "s"),
     ("h: Fig. 5 sweep", "halfcar", "wall_s", 12.0, "s"),
     ("g: chaos map", "2 workers (process pool)", "standard_map_projected_s", 600.0, "s"),
     ("g: chaos map", "the 161 x 144 map in full, 2 workers", "wall_s", 600.0, "s"),
 )
 
 
-def throughput_lines(throughput: pd.DataFrame) -> list[str]:
+def throughput_lines(throughput: pd.DataFrame, runs: pd.DataFrame | None = None) -> list[str]:
     """(f), (g), (h) as a table, and each measured number against its target.
 
     Parameters
     ----------
     throughput
         bench_throughput.csv's rows (:func:`analysis.bench.throughput.throughput_tables`).
+    runs
+        bench.csv's rows: their fastest (b) run of ours at error <= :data:`TARGET_ERROR` is held
+        against :data:`TARGET_400S` (None: not).
 
     Returns
     -------
@@ -157,6 +164,7 @@ def throughput_lines(throughput: pd.DataFrame) -> list[str]:
             f"| {_fmt(r.get('standard_map_projected_s'))} |"
         )
     lines += ["", "| target | measured | target value | measured / target |", "|---|---|---|---|"]
+    lines += _fastest_at_error_lines(runs)
     for prefix, setting, column, target, unit in THROUGHPUT_TARGETS:
         row = throughput[throughput["work"].str.startswith(prefix) & (throughput["setting"] == setting)]
         if row.empty or column not in row or pd.isna(row[column].iloc[0]):
@@ -166,6 +174,21 @@ def throughput_lines(throughput: pd.DataFrame) -> list[str]:
             f"| {prefix[3:]} ({setting}) | {value:.3g} {unit} | {target:g} {unit} | **{value / target:.2f}** |"
         )
     return lines
+
+
+def _fastest_at_error_lines(runs: pd.DataFrame | None) -> list[str]:
+    """The target row of our fastest (b) setting whose error at t = 10 s is at most TARGET_ERROR."""
+    if runs is None or runs.empty:
+        return []
+    ours = runs[(runs["work"] == WORK_B) & (runs["tool"] == "ours") & (runs["error_t10"] <= TARGET_ERROR)]
+    if ours.empty:
+        return []
+    best = ours.loc[ours["wall_s_median"].idxmin()]
+    value = float(best["wall_s_median"])
+    return [
+        f"| 400 s run at error <= {TARGET_ERROR:g} at 10 s (fastest in (b): {best['method']} {best['setting']}, "
+        f"error {best['error_t10']:.2g}) | {value:.3g} s | {TARGET_400S:g} s | **{value / TARGET_400S:.2f}** |"
+    ]
 
 
 def _settle_lines(settle: pd.DataFrame) -> list[str]:
@@ -237,7 +260,7 @@ def markdown_summary(
     lines = _run_lines(table, protocol) + _ratio_lines(ratio)
     if ensemble is not None and not ensemble.empty:
         lines += _ensemble_lines(ensemble)
-    lines += throughput_lines(throughput)
+    lines += throughput_lines(throughput, table)
     if settle is not None and not settle.empty:
         lines += _settle_lines(settle)
     lines += _cost_lines(cost)

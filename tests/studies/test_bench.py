@@ -18,7 +18,7 @@ import pytest
 from analysis.bench import run_bench
 from analysis.bench.ensemble import agreement, ensemble_work, our_ensemble
 from analysis.bench.expressions import JaxPrinter, NumbaPrinter, python_source, symbolic_rhs
-from analysis.bench.report import ratios
+from analysis.bench.report import ratios, throughput_lines
 from analysis.bench.work import reference_state
 from analysis.engine.model import load_model
 from analysis.studies.bifurcation import bifurcation, bifurcation_point
@@ -169,6 +169,35 @@ def test_ratios_pick_our_fastest_setting_at_equal_or_better_error():
     assert list(result["work"]) == [a, b]
     assert list(result["ours"]) == ["m tight", "m tight"]
     np.testing.assert_allclose(result["speedup"], [10.0, 2.5])
+
+
+def test_the_400s_target_takes_our_fastest_run_at_the_target_error():
+    def row(tool, setting, error, seconds):
+        return {
+            "work": "b: 400 s run",
+            "tool": tool,
+            "method": "m",
+            "setting": setting,
+            "error_t10": error,
+            "wall_s_median": seconds,
+        }
+
+    runs = pd.DataFrame(
+        [
+            row("ours", "too loose", 2e-6, 0.01),  # fastest, but above 1e-6
+            row("ours", "just", 9e-7, 0.08),
+            row("ours", "tight", 1e-8, 0.12),
+            row("peer", "faster peer", 1e-7, 0.05),  # a peer's row is not ours
+        ]
+    )
+    throughput = pd.DataFrame({"work": ["f: x"], "setting": ["s"], "points": [1], "wall_s": [1.0]})
+
+    def target_lines(table):
+        return [x for x in throughput_lines(throughput, table) if "error <= 1e-06" in x]
+
+    (line,) = target_lines(runs)
+    assert "m just" in line and "0.08 s" in line and "**2.00**" in line
+    assert target_lines(runs.iloc[[0, 3]]) == []
 
 
 def test_numbalsoda_reaches_the_reference(model):
