@@ -432,7 +432,21 @@ def _periodic_stretches(motion: Sequence[str]) -> list[tuple[str, int, int]]:
     return stretches
 
 
-def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[str, int, int]], list[float]]:
+@dataclass
+class _WindowsAndCrises:
+    """What :func:`_windows_and_crises_in` finds in one alpha range (rows of the range's table)."""
+
+    chaotic: list[int]
+    #: periodic stretches (label, first row, last row) between chaotic values neither of them fragile
+    windows: list[tuple[str, int, int]]
+    #: alphas [deg] where the attractor's size changes beside a chaotic value that is not fragile
+    crises: list[float]
+    #: the same, resting on a fragile chaotic label
+    fragile_windows: list[tuple[str, int, int]]
+    fragile_crises: list[float]
+
+
+def _windows_and_crises_in(part: pd.DataFrame) -> _WindowsAndCrises:
     """The chaotic rows, the periodic windows between chaotic rows, and the crises' alphas [deg].
 
     A window is a stretch of consecutive periodic values (its periods listed, e.g. a window
@@ -440,22 +454,21 @@ def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[st
     extent by more than 2x between neighbouring values, one chaotic and neither periodic (a
     window's edges are the window's, not a crisis). A value whose pitch lies outside that of
     its chaotic neighbours is a coexisting attractor the run from rest landed on: neither a
-    window of the chaotic attractor nor a change of its size.
+    window of the chaotic attractor nor a change of its size. A window whose nearest chaotic
+    value on either side, or a crisis whose chaotic value, is fragile (:func:`_fragile_mask`)
+    is listed apart: resampled, that label may not be chaotic.
     """
     motion = part["motion"].tolist()
+    fragile = _fragile_mask(part)
     chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
-    windows = [
-        r
-        for r in _periodic_stretches(motion)
-        if chaotic
-        and chaotic[0] < r[1]
-        and r[2] < chaotic[-1]
-        and _inside(
-            part, range(r[1], r[2] + 1), [max(c for c in chaotic if c < r[1]), min(c for c in chaotic if c > r[2])]
-        )
-    ]
+    found = _WindowsAndCrises(chaotic, [], [], [], [])
+    for r in _periodic_stretches(motion):
+        if not (chaotic and chaotic[0] < r[1] and r[2] < chaotic[-1]):
+            continue
+        around = [max(c for c in chaotic if c < r[1]), min(c for c in chaotic if c > r[2])]
+        if _inside(part, range(r[1], r[2] + 1), around):
+            (found.fragile_windows if fragile[around].any() else found.windows).append(r)
     spread = part["section_spread"].to_numpy(dtype=float)
-    crises = []
     for i in range(len(part) - 1):
         pair = (motion[i], motion[i + 1])
         if "chaotic" not in pair or any(_periodic(m) or m == "failed" for m in pair):
@@ -465,8 +478,41 @@ def _windows_and_crises_in(part: pd.DataFrame) -> tuple[list[int], list[tuple[st
             continue
         chaos, other = (i, i + 1) if pair[0] == "chaotic" else (i + 1, i)
         if _inside(part, [other], [chaos]):
-            crises.append(float(np.degrees(part["value"].iloc[i + 1])))
-    return chaotic, windows, crises
+            alpha = float(np.degrees(part["value"].iloc[i + 1]))
+            (found.fragile_crises if fragile[chaos] else found.crises).append(alpha)
+    return found
+
+
+def _range_finding(part: pd.DataFrame, where: str) -> tuple[str, str]:
+    """One alpha range's verdict and its finding in words."""
+    found = _windows_and_crises_in(part)
+    ok = bool(found.chaotic) and bool(found.windows) and bool(found.crises)
+    shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in found.windows[:3])
+    apart = [
+        _count(len(found.fragile_windows), "window") if found.fragile_windows else "",
+        _count(len(found.fragile_crises), "change") if found.fragile_crises else "",
+    ]
+    finding = (
+        f"{where} in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
+        f"{_count(len(found.chaotic), 'chaotic value')} ({_fragile(part)}), "
+        f"{_count(len(found.windows), 'periodic window')} inside the chaotic range"
+        + (f" ({shown})" if found.windows else "")
+        + f", {_count(len(found.crises), 'abrupt change')} of the attractor's size at chaotic values"
+        + (
+            " (at "
+            + ", ".join(f"{round(c, 2):g}" for c in found.crises[:4])
+            + (", ..." if len(found.crises) > 4 else "")
+            + " deg)"
+            if found.crises
+            else ""
+        )
+        + (
+            f" (not counted, beside a fragile chaotic label: {' and '.join(a for a in apart if a)})"
+            if any(apart)
+            else ""
+        )
+    )
+    return (REPRODUCED if ok else (PARTLY if found.chaotic else NOT)), finding
 
 
 def claim_windows_and_crises(
@@ -500,25 +546,9 @@ def claim_windows_and_crises(
             verdicts.append(NOT)
             findings.append(f"{where}: {_count(len(part), 'value')} in the sweeps, too few to tell")
             continue
-        chaotic, windows, crises = _windows_and_crises_in(part)
-        ok = bool(chaotic) and bool(windows) and bool(crises)
-        verdicts.append(REPRODUCED if ok else (PARTLY if chaotic else NOT))
-        shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in windows[:3])
-        findings.append(
-            f"{where} in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
-            f"{_count(len(chaotic), 'chaotic value')} ({_fragile(part)}), "
-            f"{_count(len(windows), 'periodic window')} inside the chaotic range"
-            + (f" ({shown})" if windows else "")
-            + f", {_count(len(crises), 'abrupt change')} of the attractor's size at chaotic values"
-            + (
-                " (at "
-                + ", ".join(f"{round(c, 2):g}" for c in crises[:4])
-                + (", ..." if len(crises) > 4 else "")
-                + " deg)"
-                if crises
-                else ""
-            )
-        )
+        verdict, finding = _range_finding(part, where)
+        verdicts.append(verdict)
+        findings.append(finding)
     order = [REPRODUCED, PARTLY, NOT]
     return Claim(
         "Figs. 5-6: period windows and crises",
@@ -527,7 +557,8 @@ def claim_windows_and_crises(
         max(verdicts, key=order.index),
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
         "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
-        "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither",
+        "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither; "
+        "nor does a window or crisis beside a fragile chaotic label (no period and lambda_1 within one standard error of the 3-standard-error threshold), listed apart",
     )
 
 

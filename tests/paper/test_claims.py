@@ -265,3 +265,24 @@ def test_a_periodic_value_next_to_a_fragile_chaotic_label_is_no_evidence_of_the_
     robust = fragile.assign(lambda1=[0.1, 0.40, -0.02, 0.05])  # 5.9 sigma
     claim = r.claim_damping_sensitivity(robust)
     assert claim.verdict == r.REPRODUCED and "fragile chaotic label" not in claim.ours
+
+
+def test_a_window_or_crisis_beside_a_fragile_chaotic_label_is_listed_apart():
+    """Figs. 5-6's rule as Fig. 4's: a chaotic label 3.3 standard errors above zero flips when resampled,
+    so a window bounded by it, or a crisis at it, is not counted; bounded by robust labels they are."""
+    alpha = np.radians(np.r_[np.arange(0, 61, 5), np.arange(290, 361, 5)])
+    inside = ["chaotic", "chaotic", "period-3", "chaotic", "chaotic"]
+    motions = inside + ["chaotic"] * 8 + inside + ["chaotic"] * 10
+    spreads = np.ones(len(alpha))
+    spreads[[1, 14]] = 5.0  # a crisis in each range, between rows 0/1 and 13/14
+    robust = per_value(motions, spreads, alpha).assign(lambda1=0.5, lambda1_stderr=0.05)  # 10 sigma
+    assert r.claim_windows_and_crises([robust]).verdict == r.REPRODUCED
+    lam = np.full(len(alpha), 0.5)
+    lam[[3, 13]] = 0.165  # 3.3 sigma: the window's right neighbour in the first range, the crisis's chaotic value
+    claim = r.claim_windows_and_crises([robust.assign(lambda1=lam)])
+    assert claim.verdict == r.PARTLY
+    first, second = claim.ours.split("; ")
+    assert "0 periodic windows inside the chaotic range" in first
+    assert first.endswith("(not counted, beside a fragile chaotic label: 1 window)")
+    assert "1 periodic window inside the chaotic range (period-3 at 300 deg), 0 abrupt changes" in second
+    assert second.endswith("(not counted, beside a fragile chaotic label: 1 change)")
