@@ -23,7 +23,7 @@ from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD
 from ..engine.tables import EXACT, SOLVED, Column, find_table, read_table
 from .base import Context, Study, StudyResult, Writer, check_not_set
-from .frequency_response import sweep_seeds
+from .frequency_response import jump_columns, sweep_seeds
 from .plotting import label, log_ticks, new_figure, panels, save, symbol
 
 #: Bifurcation markers: colours kept out of the branches' palette (BRANCH_COLORS).
@@ -69,16 +69,19 @@ def continuation_columns(model: Model, param: str) -> dict[str, Column]:
         By column name.
     """
     unit = model.parameter(param).unit or "1"
+    before, after = jump_columns(param)
     return {
         **summary_columns(model, param, model.coordinates),
-        "f_before": Column(unit, f"{param} on the near side of the jump", EXACT, f"{param} before"),
-        "f_after": Column(unit, f"{param} on the far side of the jump", EXACT, f"{param} after"),
+        before: Column(unit, f"{param} on the near side of the jump", EXACT, f"{param} before"),
+        after: Column(unit, f"{param} on the far side of the jump", EXACT, f"{param} after"),
         "coordinates": Column("-", "the coordinates that jump there (space-separated)", label="jumping"),
-        "bifurcation_f": Column(unit, f"{param} at the bifurcation", SOLVED, f"{param} at the bifurcation"),
+        f"bifurcation_{param}": Column(unit, f"{param} at the bifurcation", SOLVED, f"{param} at the bifurcation"),
     }
 
 
-def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 0.02, unit: str = "") -> pd.DataFrame:
+def label_jumps(
+    jumps: pd.DataFrame, table: pd.DataFrame, *, param: str = "f", tolerance: float = 0.02, unit: str = ""
+) -> pd.DataFrame:
     """Each jump of a sweep with the nearest located bifurcation within ``tolerance`` (in ``unit``) of it.
 
     Parameters
@@ -87,6 +90,8 @@ def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 
         The jump table of a frequency response.
     table : pandas.DataFrame
         The continuation table.
+    param : str, optional
+        The swept parameter, whose ``<param>_before`` and ``<param>_after`` columns the jumps have.
     tolerance : float, optional
         Farthest bifurcation that explains a jump.
     unit : str, optional
@@ -95,34 +100,37 @@ def label_jumps(jumps: pd.DataFrame, table: pd.DataFrame, *, tolerance: float = 
     Returns
     -------
     pandas.DataFrame
-        One row per jump (sweep, frequencies, coordinates) with the bifurcation that explains it, or "none within ...";
-        the sweeps in their order, each sweep's jumps in the order the sweep meets them.
+        One row per jump (sweep, the parameter on either side, coordinates) with the bifurcation
+        that explains it (its value in ``bifurcation_<param>``), or "none within ..."; the sweeps
+        in their order, each sweep's jumps in the order the sweep meets them.
     """
+    before, after = jump_columns(param)
+    at = f"bifurcation_{param}"
     bif = table[table["bifurcation"].fillna("") != ""]  # read back from CSV, an empty label is NaN
     rows = []
-    for (sweep, f_before, f_after), group in jumps.groupby(["sweep", "f_before", "f_after"], sort=False):
-        lo, hi = sorted((float(f_before), float(f_after)))  # type: ignore[arg-type]
+    for (sweep, v_before, v_after), group in jumps.groupby(["sweep", before, after], sort=False):
+        lo, hi = sorted((float(v_before), float(v_after)))  # type: ignore[arg-type]
         near = bif[(bif["value"] >= lo - tolerance) & (bif["value"] <= hi + tolerance)]
-        row = {"sweep": sweep, "f_before": f_before, "f_after": f_after, "coordinates": " ".join(group["coordinate"])}
+        row = {"sweep": sweep, before: v_before, after: v_after, "coordinates": " ".join(group["coordinate"])}
         if near.empty:
             within = f"{tolerance:.2g} {unit}".strip()
             row.update(
                 {
                     "bifurcation": f"none within {within} (non-periodic motion involved)",
-                    "bifurcation_f": math.nan,
+                    at: math.nan,
                     "branch": "",
                 }
             )
         else:
             mid = 0.5 * (lo + hi)
             best = near.iloc[int(np.argmin(np.abs(near["value"].to_numpy() - mid)))]
-            row.update({"bifurcation": best["bifurcation"], "bifurcation_f": best["value"], "branch": best["branch"]})
+            row.update({"bifurcation": best["bifurcation"], at: best["value"], "branch": best["branch"]})
         rows.append(row)
     labelled = pd.DataFrame(rows)
     if labelled.empty:
         return labelled
     sweep_order = labelled["sweep"].map({name: i for i, name in enumerate(dict.fromkeys(labelled["sweep"]))})
-    along_the_sweep = labelled["f_before"] * np.sign(labelled["f_after"] - labelled["f_before"])
+    along_the_sweep = labelled[before] * np.sign(labelled[after] - labelled[before])
     return labelled.iloc[np.lexsort((along_the_sweep, sweep_order))].reset_index(drop=True)
 
 
@@ -358,7 +366,7 @@ def continuation_study(
     writer.table(stem, table, protocol, columns=columns)
     labelled = None
     if jumps is not None and sweep is not None and param in sweep:
-        labelled = label_jumps(jumps, table, unit=model.parameter(param).unit)
+        labelled = label_jumps(jumps, table, param=param, unit=model.parameter(param).unit)
         labels = {"bifurcation": Column("-", "the bifurcation nearest the jump, or none within the tolerance")}
         writer.table("frequency_response_jumps_labelled", labelled, protocol, columns={**columns, **labels})
     overlay = sweep if sweep is not None and param in sweep else None

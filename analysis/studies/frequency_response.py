@@ -299,8 +299,10 @@ def detect_jumps(
     Returns
     -------
     pandas.DataFrame
-        One row per jump: ``sweep, coordinate, f_before, f_after, amplitude_before, amplitude_after``.
+        One row per jump: ``sweep, coordinate, <param>_before, <param>_after, amplitude_before,
+        amplitude_after`` (:func:`jump_columns`).
     """
+    value_before, value_after = jump_columns(param)
     rows = []
     ok = table[table["status"] == "ok"]
     for (sweep, coord), group in ok.groupby(["sweep", "coordinate"], sort=False):
@@ -317,15 +319,33 @@ def detect_jumps(
                 {
                     "sweep": sweep,
                     "coordinate": coord,
-                    "f_before": f[i],
-                    "f_after": f[i + 1],
+                    value_before: f[i],
+                    value_after: f[i + 1],
                     "amplitude_before": math.exp(amp[i]),
                     "amplitude_after": math.exp(amp[i + 1]),
                 }
             )
     return pd.DataFrame(
-        rows, columns=["sweep", "coordinate", "f_before", "f_after", "amplitude_before", "amplitude_after"]
+        rows, columns=["sweep", "coordinate", value_before, value_after, "amplitude_before", "amplitude_after"]
     )
+
+
+def jump_columns(param: str) -> tuple[str, str]:
+    """The jump table's columns of the swept parameter on either side of a jump: ``<param>_before, <param>_after``.
+
+    Parameters
+    ----------
+    param : str
+        The swept parameter (``f`` for the paper: ``f_before, f_after``).
+
+    Returns
+    -------
+    tuple of str
+        The two column names.
+    """
+    if param == "amplitude":
+        raise ValueError("param='amplitude': its jump columns would be the amplitude_before/_after of max_abs")
+    return f"{param}_before", f"{param}_after"
 
 
 def response_columns(model: Model, param: str) -> dict[str, Column]:
@@ -344,6 +364,7 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
         By column name.
     """
     unit = model.parameter(param).unit or "1"
+    before, after = jump_columns(param)
 
     def per_row(description: str, label: str = "") -> Column:  # in the unit of the row's coordinate
         return Column("", description, INTEGRATED, label, unit_from="coordinate")
@@ -359,12 +380,10 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
         "transient_periods": Column("1", "forcing periods integrated at this step before measuring", COUNT),
         "measure_periods": Column("1", "forcing periods over which max |x| is taken", COUNT),
         SETTLED_AT: SETTLED_AT_COLUMN,
-        "f_before": Column(
-            unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"
-        ),
-        "f_after": Column(unit, f"{param} on the far side of the jump (the step after it)", EXACT, f"{param} after"),
-        "amplitude_before": per_row("max_abs at f_before", "max |x| before"),
-        "amplitude_after": per_row("max_abs at f_after", "max |x| after"),
+        before: Column(unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"),
+        after: Column(unit, f"{param} on the far side of the jump (the step after it)", EXACT, f"{param} after"),
+        "amplitude_before": per_row(f"max_abs at {before}", "max |x| before"),
+        "amplitude_after": per_row(f"max_abs at {after}", "max |x| after"),
         "dwell_periods": Column("1", "forcing periods per frequency step (transient and measured)", COUNT),
     }
 
@@ -413,9 +432,9 @@ def frequency_response_figure(
             g = ok[(ok["sweep"] == sweep) & (ok["coordinate"] == coord)]
             ax.plot(g[param], g["max_abs"], style, color=color, lw=1.1, label=f"{param} swept {sweep}")
             marks = jumps[(jumps["sweep"] == sweep) & (jumps["coordinate"] == coord)]
-            for i, row in enumerate(marks.itertuples()):
+            for i, mid in enumerate(_jump_midpoints(marks, param)):
                 ax.axvline(
-                    0.5 * (row.f_before + row.f_after),
+                    mid,
                     color=color,
                     lw=0.6,
                     alpha=0.4,
@@ -436,6 +455,12 @@ def frequency_response_figure(
     fig.suptitle(title or f"Frequency response: {param} swept up and down; thin lines mark detected jumps", fontsize=11)
     fig.tight_layout()
     return save(fig, stem)
+
+
+def _jump_midpoints(jumps: pd.DataFrame, param: str) -> list[float]:
+    """Where to mark each jump: halfway between the steps it lies between."""
+    before, after = jump_columns(param)
+    return (0.5 * (jumps[before] + jumps[after])).tolist()
 
 
 def dwell_figure(
@@ -469,8 +494,7 @@ def dwell_figure(
         for sweep, (style, color) in SWEEP_STYLE.items():
             g = ok[ok["sweep"] == sweep]
             ax.plot(g[param], g["max_abs"], style, color=color, lw=1.0, label=f"swept {sweep}")
-            for i, row in enumerate(jumps[jumps["sweep"] == sweep].itertuples()):
-                mid = 0.5 * (row.f_before + row.f_after)
+            for i, mid in enumerate(_jump_midpoints(jumps[jumps["sweep"] == sweep], param)):
                 ax.axvline(mid, color=color, lw=0.6, alpha=0.4, label=f"jump ({sweep} sweep)" if i == 0 else None)
         ax.set_yscale("log")
         ax.set_ylabel(f"max |{symbol(coordinate)}| [{model.unit(coordinate)}]")

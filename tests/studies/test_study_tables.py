@@ -54,6 +54,13 @@ def test_jump_detection_finds_a_jump_that_is_there():
     )
 
 
+def test_the_jump_columns_are_named_after_the_swept_parameter():
+    response = synthetic_response(jump_at=1.5).rename(columns={"f": "w"})
+    assert list(detect_jumps(response, param="w").columns[2:4]) == ["w_before", "w_after"]
+    with pytest.raises(ValueError, match="param='amplitude'"):
+        detect_jumps(response.rename(columns={"w": "amplitude"}), param="amplitude")
+
+
 def test_jump_detection_finds_nothing_in_a_smooth_curve():
     assert detect_jumps(synthetic_response()).empty
 
@@ -294,8 +301,12 @@ def test_a_settled_frequency_response_keeps_the_hysteresis(tmp_path):
     assert (settled["settled_at"] > 0).mean() > 0.8
     assert settled.loc[("up", 1.2), "max_abs"] > 3 * settled.loc[("down", 1.2), "max_abs"]  # two branches at 1.2
     assert np.allclose(settled["max_abs"], integrated["max_abs"], rtol=1e-6, atol=0)
-    jumps = {s: r.data["jumps"][["sweep", "f_before", "f_after"]].values.tolist() for s, r in runs.items()}
+    jumps = {s: r.data["jumps"][["sweep", "w_before", "w_after"]].values.tolist() for s, r in runs.items()}
     assert jumps[SETTLE] == jumps[None] == [["up", 1.2, 1.25], ["down", 1.2, 1.15]]
+    # the jump table names the swept parameter's columns after it, and its sidecar says what they hold
+    sidecar = json.loads((tmp_path / str(SETTLE) / "frequency_response_jumps.json").read_text())
+    described = {c["name"]: c["description"] for c in sidecar["columns"]}
+    assert described["w_before"].startswith("w on the near side of the jump")
 
 
 def test_a_frequency_response_step_without_settling_is_the_dwell_integrated(models):
