@@ -268,7 +268,7 @@ class CorrelationDimension:
 
 
 def correlation_sum(
-    points: np.ndarray, radii: np.ndarray, *, theiler: int, n_reference: int | None = None, seed: int = 0
+    points: np.ndarray, radii: np.ndarray, *, theiler: int, n_reference: int | None = None, seed: int | None = 0
 ) -> np.ndarray:
     """Grassberger-Procaccia ``C(r)``: fraction of pairs (``|i - j| > theiler``) closer than r (max norm).
 
@@ -350,7 +350,7 @@ def correlation_dimension(
     c_max: float = 0.1,
     window: int = 8,
     saturated_reference: int | None = 500,
-    seed: int = 0,
+    seed: int | None = 0,
 ) -> CorrelationDimension:
     """D2 from the slope of log C(r) against log r in the scaling region.
 
@@ -363,11 +363,15 @@ def correlation_dimension(
     ``theiler`` defaults to the delay times the dimension.
 
     Counting the pairs at the large radii, where ``C(r)`` nears 1, is most of the cost, and
-    those radii are never fitted. So a first count with ``saturated_reference`` reference
-    points finds the radii where ``C(r) > 1.25 c_max``; their ``C(r)`` is that count's (its
-    relative sampling error about ``1 / sqrt(saturated_reference * C)``, a few percent, there
-    only to draw the curve), and every other radius is counted with ``n_reference`` points.
-    ``reference_points`` says which is which.
+    those radii are never fitted. So, unless ``fit_range`` is given, a first count with
+    ``saturated_reference`` reference points finds the radii where ``C(r) > 1.25 c_max``; all
+    but the first of them keep that count's ``C(r)``, there only to draw the curve, and every
+    other radius is counted with ``n_reference`` points (``reference_points`` says which is
+    which). The usable radii, their local slopes (which take their neighbours' ``C(r)``) and
+    so D2 are those of the full count unless the first count errs by more than 25 % at
+    ``1.25 c_max``: its relative error is the spread of the per-reference-point fractions over
+    ``sqrt(saturated_reference)``, at most 3 % with 500 points on the Henon map and on the
+    half-car's series.
 
     Parameters
     ----------
@@ -394,8 +398,8 @@ def correlation_dimension(
     saturated_reference : int or None, optional
         Reference points of the first count, which picks the saturated radii and gives their
         ``C(r)`` (None, or at least ``n_reference``: every radius counted with ``n_reference``).
-    seed : int, optional
-        Seed of the reference draw.
+    seed : int or None, optional
+        Seed of the reference draws (the first count's is ``seed + 1``; None: fresh entropy).
 
     Returns
     -------
@@ -412,25 +416,36 @@ def correlation_dimension(
     size = float(np.max(np.ptp(points, axis=0)))
     # from well below the typical nearest-neighbour distance to the attractor's extent
     radii = np.geomspace(size * 1e-4, size, n_radii)
-    n_ref = n if n_reference is None else min(n, n_reference)
-    c, refs = _two_draw_correlation_sum(points, radii, theiler, n_ref, saturated_reference, 1.25 * c_max, seed)
-    usable = (c * refs * n >= min_pairs) & (c <= c_max) & (c > 0)
+    n_ref = n if n_reference is None else min(n, _positive_int(n_reference, "n_reference"))
+    few = None if fit_range is not None else saturated_reference  # a given fit_range may reach saturation
+    c, refs = _two_draw_correlation_sum(points, radii, theiler, n_ref, few, 1.25 * c_max, seed)
+    full = refs == n_ref
+    exact_slope = full & np.r_[True, full[:-1]] & np.r_[full[1:], True]  # the slope's neighbours fully counted
+    usable = (c * refs * n >= min_pairs) & (c <= c_max) & (c > 0) & exact_slope
     d2, error, region, slopes = _fit_scaling_region(radii, c, usable, fit_range, window)
     return CorrelationDimension(d2, error, region, radii, c, slopes, dim, delay, theiler, n, n_ref, refs)
 
 
 def _two_draw_correlation_sum(
-    points: np.ndarray, radii: np.ndarray, theiler: int, n_ref: int, n_few: int | None, saturated: float, seed: int
+    points: np.ndarray,
+    radii: np.ndarray,
+    theiler: int,
+    n_ref: int,
+    n_few: int | None,
+    saturated: float,
+    seed: int | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``C(r)`` with ``n_ref`` reference points, except where ``n_few`` of them give ``C(r) > saturated``.
+    """``C(r)`` with ``n_ref`` reference points, except where ``n_few`` of them give ``C(r) > saturated``
+    beyond the first such radius (C(r) grows with r: those radii are the last ones).
 
     Returns ``C(r)`` and the number of reference points behind each radius.
     """
     refs = np.full(len(radii), n_ref)
     if n_few is None or _positive_int(n_few, "saturated_reference") >= n_ref:
         return correlation_sum(points, radii, theiler=theiler, n_reference=n_ref, seed=seed), refs
-    c = correlation_sum(points, radii, theiler=theiler, n_reference=n_few, seed=seed + 1)
+    c = correlation_sum(points, radii, theiler=theiler, n_reference=n_few, seed=None if seed is None else seed + 1)
     dense = c <= saturated
+    dense[1:] |= dense[:-1]  # and the first saturated radius: the last dense one's slope takes it
     refs[~dense] = n_few
     if dense.any():
         c[dense] = correlation_sum(points, radii[dense], theiler=theiler, n_reference=n_ref, seed=seed)

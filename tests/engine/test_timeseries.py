@@ -108,18 +108,29 @@ def test_correlation_sum_equals_brute_force_with_theiler_window():
     assert ts.correlation_sum(points, radii, theiler=theiler) == pytest.approx(brute, rel=1e-12)
 
 
-def test_saturated_radii_come_from_the_small_draw_and_change_nothing_fitted(henon_x):
-    """Radii up to 1.25 c_max are counted exactly as with every reference point; the rest agree
-    with that full count within the small draw's sampling error, and D2 is the same."""
-    full = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=None)
-    quick = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=500)
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {},
+        # a region up against saturation: the top fitted radius's slope takes its saturated neighbour
+        {"min_pairs": 2_000_000, "window": 4},
+        # a given fit_range into the saturated radii: counted in full
+        {"fit_range": (0.05, 0.5)},
+    ],
+)
+def test_the_small_draw_at_saturated_radii_changes_nothing_fitted(henon_x, settings):
+    """Every usable radius, its local slope, D2, its error and the region are those of the full count;
+    the radii from the small draw agree with the full count within its sampling error."""
+    full = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=None, **settings)
+    quick = ts.correlation_dimension(henon_x, 2, 1, theiler=10, saturated_reference=500, **settings)
     few = quick.reference_points == 500
-    assert few.any() and not few.all()
-    assert np.all(quick.reference_points[~few] == full.n_reference)
+    assert few.any() != ("fit_range" in settings)
     np.testing.assert_array_equal(quick.correlation_sum[~few], full.correlation_sum[~few])
-    assert np.all(full.correlation_sum[few] > 0.1) and np.all(full.correlation_sum[~few] <= 0.125 * 1.05)
-    # relative sampling error of 500 reference points at C >= 0.1: about 1 / sqrt(500 * 0.1) = 0.14 at most
-    assert quick.correlation_sum[few] == pytest.approx(full.correlation_sum[few], rel=0.14)
+    assert np.all(full.correlation_sum[few] > 0.1)
+    # the spread of the per-reference-point fractions over sqrt(500): a few percent at C > 0.1
+    assert quick.correlation_sum[few] == pytest.approx(full.correlation_sum[few], rel=0.05)
+    fitted = (full.radii >= full.fit_range[0]) & (full.radii <= full.fit_range[1])
+    np.testing.assert_array_equal(quick.local_slopes[fitted], full.local_slopes[fitted])
     assert (quick.d2, quick.error, quick.fit_range) == (full.d2, full.error, full.fit_range)
 
 
@@ -145,6 +156,8 @@ def test_false_nearest_neighbours_choose_the_right_dimension(henon_x, lorenz_x):
         (lambda: ts.correlation_dimension(np.r_[np.arange(200.0), np.nan], 2, 1), "non-finite"),
         (lambda: ts.correlation_dimension(np.arange(200.0), 0, 1), "dim"),
         (lambda: ts.correlation_dimension(np.arange(200.0), 2, 0), "delay"),
+        (lambda: ts.correlation_dimension(np.arange(200.0), 2, 1, n_reference=0), "n_reference"),
+        (lambda: ts.correlation_dimension(np.arange(200.0), 2, 1, n_reference=50, saturated_reference=0), "saturated"),
         (lambda: ts.wolf_lyapunov(np.arange(200.0), 0.01, 2.5, 1), "dim"),
         (lambda: ts.wolf_lyapunov(np.arange(200.0), -1.0, 2, 1), "dt"),
         (lambda: ts.mutual_information(np.ones(200), 5), "constant"),
