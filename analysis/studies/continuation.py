@@ -54,7 +54,7 @@ def continuation_table(model: Model, branches: Sequence[tuple[str, Branch]]) -> 
 
 
 def continuation_columns(model: Model, param: str) -> dict[str, Column]:
-    """What the columns of the continuation table and of the labelled jumps hold.
+    """What the columns of the continuation table hold.
 
     Parameters
     ----------
@@ -68,14 +68,33 @@ def continuation_columns(model: Model, param: str) -> dict[str, Column]:
     dict of str to Column
         By column name.
     """
+    return summary_columns(model, param, model.coordinates)
+
+
+def labelled_jump_columns(model: Model, param: str) -> dict[str, Column]:
+    """What the columns of the labelled jumps (:func:`label_jumps`) hold, beside the continuation table's.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    param : str
+        The swept parameter.
+
+    Returns
+    -------
+    dict of str to Column
+        By column name.
+    """
     unit = model.parameter(param).unit or "1"
     before, after = jump_columns(param)
     return {
-        **summary_columns(model, param, model.coordinates),
+        **continuation_columns(model, param),
         before: Column(unit, f"{param} on the near side of the jump", EXACT, f"{param} before"),
         after: Column(unit, f"{param} on the far side of the jump", EXACT, f"{param} after"),
         "coordinates": Column("-", "the coordinates that jump there (space-separated)", label="jumping"),
         f"bifurcation_{param}": Column(unit, f"{param} at the bifurcation", SOLVED, f"{param} at the bifurcation"),
+        "bifurcation": Column("-", "the bifurcation nearest the jump, or none within the tolerance"),
     }
 
 
@@ -348,6 +367,9 @@ def continuation_study(
         Table ``continuation_<param>`` (and ``frequency_response_jumps_labelled`` given jumps).
     """
     chosen = model.select(coordinates)
+    label = jumps is not None and sweep is not None and param in sweep
+    if label:
+        jump_columns(param)  # refused before the branches are computed
     stem = name or f"continuation_{param}"
     writer = Writer(stem, model, params, out, table_format)
     seeds = sweep_seeds(states, model, seed_spacing, param=param) if states is not None and param in states else []
@@ -362,13 +384,13 @@ def continuation_study(
         "stop": stop,
         **_search_protocol(seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled),
     }
-    columns = continuation_columns(model, param)
-    writer.table(stem, table, protocol, columns=columns)
+    writer.table(stem, table, protocol, columns=continuation_columns(model, param))
     labelled = None
-    if jumps is not None and sweep is not None and param in sweep:
+    if label and jumps is not None:
         labelled = label_jumps(jumps, table, param=param, unit=model.parameter(param).unit)
-        labels = {"bifurcation": Column("-", "the bifurcation nearest the jump, or none within the tolerance")}
-        writer.table("frequency_response_jumps_labelled", labelled, protocol, columns={**columns, **labels})
+        writer.table(
+            "frequency_response_jumps_labelled", labelled, protocol, columns=labelled_jump_columns(model, param)
+        )
     overlay = sweep if sweep is not None and param in sweep else None
     writer.figure(
         continuation_figure(model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title)

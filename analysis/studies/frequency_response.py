@@ -342,6 +342,11 @@ def jump_columns(param: str) -> tuple[str, str]:
     -------
     tuple of str
         The two column names.
+
+    Raises
+    ------
+    ValueError
+        For a parameter named ``amplitude``, whose names would be those of the amplitude columns.
     """
     if param == "amplitude":
         raise ValueError("param='amplitude': its jump columns would be the amplitude_before/_after of max_abs")
@@ -597,6 +602,7 @@ def frequency_response_study(
     sweep = frequency_response(
         model, params, values, param=param, dwell=dwell, solver=solver, settle=settle, name=name, protocol=protocol
     )
+    jump_columns(sweep.param)  # refused before the sweep runs
     writer = Writer(name, model, sweep.base, out, table_format)
     raw = writer.run(sweep, executor=executor, progress=progress)
     ends = [f"end_{n}" for n in model.state_names]

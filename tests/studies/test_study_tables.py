@@ -98,6 +98,10 @@ def test_each_jump_gets_the_nearest_bifurcation_within_tolerance_in_the_order_th
     ]
     assert labelled["bifurcation"][1] == "none within 0.02 Hz (non-periodic motion involved)"
     assert np.isnan(labelled["bifurcation_f"][1])
+    # the same sweep in a parameter named w: its columns are named after it, the labels the same
+    in_w = label_jumps(jumps.rename(columns={"f_before": "w_before", "f_after": "w_after"}), branches, param="w")
+    assert list(in_w.columns[:3]) == ["sweep", "w_before", "w_after"] and "bifurcation_w" in in_w
+    assert in_w["bifurcation"].tolist() == labelled["bifurcation"].str.replace(" Hz", "").tolist()
 
 
 @pytest.mark.slow
