@@ -142,12 +142,27 @@ def throughput_lines(throughput: pd.DataFrame, runs: pd.DataFrame | None = None)
     Returns
     -------
     list of str
-        Markdown lines: the table of every row, then one line per
-        :data:`THROUGHPUT_TARGETS` entry that was measured (value, target, their ratio);
-        empty when ``throughput`` is.
+        Markdown lines: the table of every row of ``throughput`` (none when it is empty), then
+        the targets: the fastest (b) run's line, and one line per :data:`THROUGHPUT_TARGETS`
+        entry that was measured (value, target, their ratio); empty when neither has a row.
     """
-    if throughput.empty:
-        return []
+    lines = [] if throughput.empty else _throughput_table(throughput)
+    targets = _fastest_at_error_lines(runs)
+    for prefix, setting, column, target, unit in THROUGHPUT_TARGETS if not throughput.empty else ():
+        row = throughput[throughput["work"].str.startswith(prefix) & (throughput["setting"] == setting)]
+        if row.empty or column not in row or pd.isna(row[column].iloc[0]):
+            continue
+        value = float(row[column].iloc[0])
+        targets.append(
+            f"| {prefix[3:]} ({setting}) | {value:.3g} {unit} | {target:g} {unit} | **{value / target:.2f}** |"
+        )
+    if targets:
+        lines += ["", "| target | measured | target value | measured / target |", "|---|---|---|---|", *targets]
+    return lines
+
+
+def _throughput_table(throughput: pd.DataFrame) -> list[str]:
+    """(f), (g), (h): every row of bench_throughput.csv."""
     lines = [
         "",
         "(f) sweep engine overhead, (g) chaos-map throughput, (h) the contact model (each measured once,",
@@ -162,16 +177,6 @@ def throughput_lines(throughput: pd.DataFrame, runs: pd.DataFrame | None = None)
             f"| {r['work']} | {r['setting']} | {r['points']} | {_fmt(r['wall_s'])} | {_fmt(r.get('per_point_ms'))} "
             f"| {_fmt(r.get('overhead_per_point_ms'), 2)} | {_fmt(r.get('points_per_s'))} "
             f"| {_fmt(r.get('standard_map_projected_s'))} |"
-        )
-    lines += ["", "| target | measured | target value | measured / target |", "|---|---|---|---|"]
-    lines += _fastest_at_error_lines(runs)
-    for prefix, setting, column, target, unit in THROUGHPUT_TARGETS:
-        row = throughput[throughput["work"].str.startswith(prefix) & (throughput["setting"] == setting)]
-        if row.empty or column not in row or pd.isna(row[column].iloc[0]):
-            continue
-        value = float(row[column].iloc[0])
-        lines.append(
-            f"| {prefix[3:]} ({setting}) | {value:.3g} {unit} | {target:g} {unit} | **{value / target:.2f}** |"
         )
     return lines
 

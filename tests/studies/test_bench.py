@@ -198,6 +198,9 @@ def test_the_400s_target_takes_our_fastest_run_at_the_target_error():
     (line,) = target_lines(runs)
     assert "m just" in line and "0.08 s" in line and "**2.00**" in line
     assert target_lines(runs.iloc[[0, 3]]) == []
+    # without the throughput rows (a bench run without (f)-(h)) the target still has its table
+    lines = throughput_lines(throughput.iloc[:0], runs)
+    assert lines[1].startswith("| target |") and "m just" in lines[-1]
 
 
 def test_numbalsoda_reaches_the_reference(model):
