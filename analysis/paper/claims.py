@@ -487,7 +487,7 @@ def _range_finding(part: pd.DataFrame, where: str) -> tuple[str, str]:
     """One alpha range's verdict and its finding in words."""
     found = _windows_and_crises_in(part)
     ok = bool(found.chaotic) and bool(found.windows) and bool(found.crises)
-    shown = ", ".join(f"{w[0]} at {_degrees(part['value'][w[1]])} deg" for w in found.windows[:3])
+    shown = ", ".join(f"{w[0]} at {_degrees(part['value'].iloc[w[1]])} deg" for w in found.windows[:3])
     apart = [
         _count(len(found.fragile_windows), "window") if found.fragile_windows else "",
         _count(len(found.fragile_crises), "change") if found.fragile_crises else "",

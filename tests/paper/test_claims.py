@@ -286,3 +286,8 @@ def test_a_window_or_crisis_beside_a_fragile_chaotic_label_is_listed_apart():
     assert first.endswith("(not counted, beside a fragile chaotic label: 1 window)")
     assert "1 periodic window inside the chaotic range (period-3 at 300 deg), 0 abrupt changes" in second
     assert second.endswith("(not counted, beside a fragile chaotic label: 1 change)")
+    lam = np.full(len(alpha), 0.5)
+    lam[1] = 0.165  # the window's left neighbour; the first range's crisis is at the robust row 0
+    first = r.claim_windows_and_crises([robust.assign(lambda1=lam)]).ours.split("; ")[0]
+    assert "0 periodic windows inside the chaotic range, 1 abrupt change of the attractor's size" in first
+    assert first.endswith("(not counted, beside a fragile chaotic label: 1 window)")
