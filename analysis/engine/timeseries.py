@@ -362,16 +362,9 @@ def correlation_dimension(
     standard error and half the spread of local slopes in the region.
     ``theiler`` defaults to the delay times the dimension.
 
-    Counting the pairs at the large radii, where ``C(r)`` nears 1, is most of the cost, and
-    those radii are never fitted. So, unless ``fit_range`` is given, a first count with
-    ``saturated_reference`` reference points finds the radii where ``C(r) > 1.25 c_max``; all
-    but the first of them keep that count's ``C(r)``, there only to draw the curve, and every
-    other radius is counted with ``n_reference`` points (``reference_points`` says which is
-    which). The usable radii, their local slopes (which take their neighbours' ``C(r)``) and
-    so D2 are those of the full count unless the first count errs by more than 25 % at
-    ``1.25 c_max``: its relative error is the spread of the per-reference-point fractions over
-    ``sqrt(saturated_reference)``, at most 3 % with 500 points on the Henon map and on the
-    half-car's series.
+    The saturated radii, whose pairs are most of the cost and which are never fitted, are
+    counted with fewer reference points (``saturated_reference``; see
+    :func:`_two_draw_correlation_sum`); ``reference_points`` says which radii.
 
     Parameters
     ----------
@@ -437,6 +430,14 @@ def _two_draw_correlation_sum(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``C(r)`` with ``n_ref`` reference points, except where ``n_few`` of them give ``C(r) > saturated``
     beyond the first such radius (C(r) grows with r: those radii are the last ones).
+
+    Unless ``fit_range`` is given, :func:`correlation_dimension` asks for this with
+    ``saturated = 1.25 c_max``: the radii beyond keep the first count's ``C(r)``, there only to
+    draw the curve. The usable radii, their local slopes (which take their neighbours' ``C(r)``;
+    a usable radius needs both counted in full) and so D2 are those of the full count unless the
+    first count errs by more than 25 % at ``1.25 c_max``. Its relative error is the spread of the
+    per-reference-point fractions over ``sqrt(n_few)``: at most 3 % with 500 points on the
+    Henon map and on the half-car's series.
 
     Returns ``C(r)`` and the number of reference points behind each radius.
     """

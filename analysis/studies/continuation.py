@@ -21,9 +21,9 @@ from ..engine.branches import periodic_branches
 from ..engine.continuation import SHOOTING, Branch, summary_columns, summary_rows
 from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD
-from ..engine.tables import EXACT, SOLVED, Column, find_table, read_table
+from ..engine.tables import SOLVED, Column, find_table, read_table
 from .base import Context, Study, StudyResult, Writer, check_not_set
-from .frequency_response import jump_columns, sweep_seeds
+from .frequency_response import jump_columns, jump_value_columns, sweep_seeds
 from .plotting import label, log_ticks, new_figure, panels, save, symbol
 
 #: Bifurcation markers: colours kept out of the branches' palette (BRANCH_COLORS).
@@ -87,11 +87,9 @@ def labelled_jump_columns(model: Model, param: str) -> dict[str, Column]:
         By column name.
     """
     unit = model.parameter(param).unit or "1"
-    before, after = jump_columns(param)
     return {
         **continuation_columns(model, param),
-        before: Column(unit, f"{param} on the near side of the jump", EXACT, f"{param} before"),
-        after: Column(unit, f"{param} on the far side of the jump", EXACT, f"{param} after"),
+        **jump_value_columns(model, param),
         "coordinates": Column("-", "the coordinates that jump there (space-separated)", label="jumping"),
         f"bifurcation_{param}": Column(unit, f"{param} at the bifurcation", SOLVED, f"{param} at the bifurcation"),
         "bifurcation": Column("-", "the bifurcation nearest the jump, or none within the tolerance"),
@@ -367,8 +365,8 @@ def continuation_study(
         Table ``continuation_<param>`` (and ``frequency_response_jumps_labelled`` given jumps).
     """
     chosen = model.select(coordinates)
-    label = jumps is not None and sweep is not None and param in sweep
-    if label:
+    overlay = sweep if sweep is not None and param in sweep else None
+    if jumps is not None and overlay is not None:
         jump_columns(param)  # refused before the branches are computed
     stem = name or f"continuation_{param}"
     writer = Writer(stem, model, params, out, table_format)
@@ -386,12 +384,11 @@ def continuation_study(
     }
     writer.table(stem, table, protocol, columns=continuation_columns(model, param))
     labelled = None
-    if label and jumps is not None:
+    if jumps is not None and overlay is not None:
         labelled = label_jumps(jumps, table, param=param, unit=model.parameter(param).unit)
         writer.table(
             "frequency_response_jumps_labelled", labelled, protocol, columns=labelled_jump_columns(model, param)
         )
-    overlay = sweep if sweep is not None and param in sweep else None
     writer.figure(
         continuation_figure(model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title)
     )

@@ -353,6 +353,16 @@ def jump_columns(param: str) -> tuple[str, str]:
     return f"{param}_before", f"{param}_after"
 
 
+def jump_value_columns(model: Model, param: str) -> dict[str, Column]:
+    """The jump table's two columns of the swept parameter (:func:`jump_columns`), described."""
+    unit = model.parameter(param).unit or "1"
+    before, after = jump_columns(param)
+    return {
+        before: Column(unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"),
+        after: Column(unit, f"{param} on the far side of the jump (the step after it)", EXACT, f"{param} after"),
+    }
+
+
 def response_columns(model: Model, param: str) -> dict[str, Column]:
     """What the columns of the response, end-state and jump tables hold (states and parameters are the model's).
 
@@ -368,7 +378,6 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
     dict of str to Column
         By column name.
     """
-    unit = model.parameter(param).unit or "1"
     before, after = jump_columns(param)
 
     def per_row(description: str, label: str = "") -> Column:  # in the unit of the row's coordinate
@@ -385,8 +394,7 @@ def response_columns(model: Model, param: str) -> dict[str, Column]:
         "transient_periods": Column("1", "forcing periods integrated at this step before measuring", COUNT),
         "measure_periods": Column("1", "forcing periods over which max |x| is taken", COUNT),
         SETTLED_AT: SETTLED_AT_COLUMN,
-        before: Column(unit, f"{param} on the near side of the jump (the step before it)", EXACT, f"{param} before"),
-        after: Column(unit, f"{param} on the far side of the jump (the step after it)", EXACT, f"{param} after"),
+        **jump_value_columns(model, param),
         "amplitude_before": per_row(f"max_abs at {before}", "max |x| before"),
         "amplitude_after": per_row(f"max_abs at {after}", "max |x| after"),
         "dwell_periods": Column("1", "forcing periods per frequency step (transient and measured)", COUNT),
