@@ -362,9 +362,9 @@ def correlation_dimension(
     standard error and half the spread of local slopes in the region.
     ``theiler`` defaults to the delay times the dimension.
 
-    The saturated radii, whose pairs are most of the cost and which are never fitted, are
-    counted with fewer reference points (``saturated_reference``; see
-    :func:`_two_draw_correlation_sum`); ``reference_points`` says which radii.
+    Unless ``fit_range`` is given, the saturated radii (``C(r) > 1.25 c_max`` in a first count
+    with ``saturated_reference`` points, most of the cost) keep that count's ``C(r)``, never
+    fitted; the rest are counted in full, so D2 and every fitted slope are the full count's.
 
     Parameters
     ----------

@@ -354,7 +354,20 @@ def jump_columns(param: str) -> tuple[str, str]:
 
 
 def jump_value_columns(model: Model, param: str) -> dict[str, Column]:
-    """The jump table's two columns of the swept parameter (:func:`jump_columns`), described."""
+    """The jump table's two columns of the swept parameter (:func:`jump_columns`), described.
+
+    Parameters
+    ----------
+    model : Model
+        The model (the parameter's unit).
+    param : str
+        The swept parameter.
+
+    Returns
+    -------
+    dict of str to Column
+        ``<param>_before`` and ``<param>_after``.
+    """
     unit = model.parameter(param).unit or "1"
     before, after = jump_columns(param)
     return {
