@@ -124,7 +124,7 @@ def _map_sweep(
 
 
 def bench_chaos_map(
-    n_f: int = 6, n_alpha: int = 8, *, dask: bool = True, standard: tuple[int, int] | None = None
+    n_f: int = 24, n_alpha: int = 32, *, dask: bool = True, standard: tuple[int, int] | None = None
 ) -> list[dict[str, Any]]:
     """(g) Chaos-map points per second on 1 and 2 workers (and a Dask LocalCluster of 2).
 
@@ -132,7 +132,11 @@ def bench_chaos_map(
     periods with lambda_1, at :data:`~analysis.studies.bifurcation.SWEEP_SOLVER`, settled
     orbits taken at :data:`~analysis.studies.bifurcation.SETTLE`) over ``n_f`` frequencies in
     2 ... 6 Hz times ``n_alpha`` phases in 0 ... 357.5 degrees; each executor measured once,
-    and two workers once more with every period integrated (``settle=None``).
+    and two workers once more with every period integrated (``settle=None``). The default
+    768 points are 3.3 % of the standard map. When this default was chosen, the projection
+    from 48 points (6 x 8) moved by about 20 % between quiet runs of the same code, and the
+    one from 768 points agreed within 4 % with that from the 1517 of ``halfcar paper``'s
+    coarse map.
 
     Parameters
     ----------
@@ -328,7 +332,7 @@ def throughput_tables(*, quick: bool = False, standard_map: bool = False) -> pd.
     ----------
     quick
         200 overhead points instead of 4000, a 2 x 2 chaos map without Dask instead of
-        6 x 8 with it, and no Fig. 5 or Fig. 3 sweeps.
+        24 x 32 with it, and no Fig. 5 or Fig. 3 sweeps.
     standard_map
         Also run the standard 161 x 144 chaos map in full on two workers (with ``quick``: a
         3 x 2 map).
