@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..studies.frequency_response import jump_columns
 from .constants import HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDINATE
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
@@ -95,7 +96,8 @@ def jump_events(
     rows = jumps[jumps["sweep"] == sweep]
     if coordinates is not None:
         rows = rows[rows["coordinate"].isin(coordinates)]
-    mids = sorted(0.5 * (rows["f_before"] + rows["f_after"]))
+    before, after = jump_columns("f")  # the paper's frequency responses sweep f
+    mids = sorted(0.5 * (rows[before] + rows[after]))
     events: list[list[float]] = []
     for f in mids:
         if f < f_min:

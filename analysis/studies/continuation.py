@@ -23,7 +23,7 @@ from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD
 from ..engine.tables import SOLVED, Column, find_table, read_table
 from .base import Context, Study, StudyResult, Writer, check_not_set
-from .frequency_response import jump_columns, jump_value_columns, sweep_seeds
+from .frequency_response import jump_table_columns, jump_value_columns, sweep_seeds
 from .plotting import label, log_ticks, new_figure, panels, save, symbol
 
 #: Bifurcation markers: colours kept out of the branches' palette (BRANCH_COLORS).
@@ -121,7 +121,7 @@ def label_jumps(
         that explains it (its value in ``bifurcation_<param>``), or "none within ..."; the sweeps
         in their order, each sweep's jumps in the order the sweep meets them.
     """
-    before, after = jump_columns(param)
+    before, after = jump_table_columns(jumps, param)
     at = f"bifurcation_{param}"
     bif = table[table["bifurcation"].fillna("") != ""]  # read back from CSV, an empty label is NaN
     rows = []
@@ -367,7 +367,7 @@ def continuation_study(
     chosen = model.select(coordinates)
     overlay = sweep if sweep is not None and param in sweep else None
     if jumps is not None and overlay is not None:
-        jump_columns(param)  # refused before the branches are computed
+        jump_table_columns(jumps, param)  # refused before the branches are computed
     stem = name or f"continuation_{param}"
     writer = Writer(stem, model, params, out, table_format)
     seeds = sweep_seeds(states, model, seed_spacing, param=param) if states is not None and param in states else []

@@ -353,6 +353,36 @@ def jump_columns(param: str) -> tuple[str, str]:
     return f"{param}_before", f"{param}_after"
 
 
+def jump_table_columns(jumps: pd.DataFrame, param: str) -> tuple[str, str]:
+    """The columns of ``param`` in a jump table read back from disk, checked to be there.
+
+    Parameters
+    ----------
+    jumps : pandas.DataFrame
+        A jump table (``frequency_response_jumps``).
+    param : str
+        The parameter the jumps should be in.
+
+    Returns
+    -------
+    tuple of str
+        ``<param>_before, <param>_after`` (:func:`jump_columns`).
+
+    Raises
+    ------
+    ValueError
+        When the table lacks them (a sweep in another parameter, or a table written before the
+        columns were named after the parameter), naming the columns it has.
+    """
+    before, after = jump_columns(param)
+    if not {before, after} <= set(jumps.columns):
+        raise ValueError(
+            f"the jump table has no columns {before}/{after} of the parameter {param!r}; its columns are "
+            f"{', '.join(map(str, jumps.columns))} (re-run the frequency response in {param!r} to write one)"
+        )
+    return before, after
+
+
 def jump_value_columns(model: Model, param: str) -> dict[str, Column]:
     """The jump table's two columns of the swept parameter (:func:`jump_columns`), described.
 

@@ -12,7 +12,7 @@ import pytest
 from analysis import load_model
 from analysis.cli import main as cli_main
 from analysis.studies.bifurcation import split_bifurcation
-from analysis.studies.continuation import label_jumps
+from analysis.studies.continuation import continuation_study, label_jumps
 from analysis.studies.frequency_response import detect_jumps
 
 
@@ -102,6 +102,25 @@ def test_each_jump_gets_the_nearest_bifurcation_within_tolerance_in_the_order_th
     in_w = label_jumps(jumps.rename(columns={"f_before": "w_before", "f_after": "w_after"}), branches, param="w")
     assert list(in_w.columns[:3]) == ["sweep", "w_before", "w_after"] and "bifurcation_w" in in_w
     assert in_w["bifurcation"].tolist() == labelled["bifurcation"].str.replace(" Hz", "").tolist()
+    # a table in f read back for a continuation in w: refused, naming what it has
+    with pytest.raises(ValueError, match=r"no columns w_before/w_after .*its columns are sweep, f_before, f_after"):
+        label_jumps(jumps, branches, param="w")
+
+
+def test_a_continuation_refuses_a_jump_table_in_another_parameter_before_computing_branches(models, tmp_path):
+    jumps = pd.DataFrame([("up", 1.0, 1.1, "x")], columns=["sweep", "f_before", "f_after", "coordinate"])
+    with pytest.raises(ValueError, match=r"no columns w_before/w_after of the parameter 'w'"):
+        continuation_study(
+            models["duffing"],
+            None,
+            tmp_path,
+            param="w",
+            start=0.5,
+            stop=2.0,
+            sweep=pd.DataFrame({"w": [1.0]}),
+            jumps=jumps,
+        )
+    assert list(tmp_path.iterdir()) == []  # nothing computed, nothing written
 
 
 @pytest.mark.slow
