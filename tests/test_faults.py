@@ -559,6 +559,27 @@ def test_samples_beyond_the_memory_budget_are_refused_before_allocating(monkeypa
     assert len(trajectory.t) * model.n_state * 8 <= 64 * 1024
 
 
+def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):
+    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")  # 65536 states of 2 components
+    window = {"param": "w", "values": (1.0, 1.1), "periods": 70_000, "keep": 10}
+    with pytest.raises(OutputTooLargeError, match=r"periods=70000, keep=10: the transient's, kept .*\(settle\)"):
+        bifurcation_study(duffing, None, tmp_path, **window, settle=1e-6, executor=cf.ThreadPoolExecutor(1))
+    assert list(tmp_path.iterdir()) == []  # refused before any point ran
+    # without settling only the kept states are stored: the same sweep runs (one point, shortened)
+    result = bifurcation_study(
+        duffing,
+        None,
+        tmp_path,
+        **{**window, "values": (1.0,), "periods": 66_000},
+        settle=None,
+        lyapunov=False,
+        solver=SWEEP_SOLVER.replace(rtol=1e-6),
+        executor=cf.ThreadPoolExecutor(1),
+        progress=False,
+    )
+    assert result.data["per_value"]["status"].eq("ok").all() and len(result.data["section"]) == 10
+
+
 def test_a_protocol_too_short_in_physical_time_warns_in_the_log_and_the_sidecar(tmp_path, caplog):
     model = load_model("halfcar")
     with caplog.at_level(logging.WARNING, logger="analysis.studies"):

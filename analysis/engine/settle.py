@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .integrate import Grid, IntegrationError, Tangent, initial_state, run_segment
+from .integrate import Grid, IntegrationError, Tangent, check_samples, initial_state, run_segment
 from .lyapunov import batch_stderr
 from .model import Model
 from .solver import Solver
@@ -246,6 +246,34 @@ def measure_window(
         return _from_orbit(run, found, first, keep, lyapunov)
     y, h = found
     return run.window(first, y, h, keep, lyapunov)
+
+
+def check_window(model: Model, params: Mapping[str, float], periods: int, keep: int, settle: float | None) -> None:
+    """Refuse a window whose strobe states would exceed the memory budget, before a sweep runs.
+
+    :func:`measure_window` keeps the ``keep`` measured strobe states and, when it settles,
+    the transient's too (to find the orbit it repeats). A sweep calls this once, so that
+    ``--periods 1e12 --settle 1e-6`` is one error rather than one per point.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    params : mapping of str to float
+        Its parameters (the forcing period, for the message).
+    periods, keep : int
+        Forcing periods in all, and how many of the last are measured.
+    settle : float or None
+        As in :func:`measure_window` (None: the transient's states are not kept).
+
+    Raises
+    ------
+    OutputTooLargeError
+        Naming the memory the strobe states would take, the budget, and the periods.
+    """
+    kept = max(int(keep), int(periods) - int(keep) if settle is not None else 0)
+    why = "the transient's, kept to find a periodic orbit (settle)" if kept > keep else "the measured ones"
+    check_samples(model, kept, model.forcing_period(params), note=f" (periods={periods}, keep={keep}: {why})")
 
 
 def check_settle(settle: float | None) -> float | None:

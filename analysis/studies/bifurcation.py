@@ -21,7 +21,7 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
-from ..engine.settle import CANDIDATE, check_settle, measure_window
+from ..engine.settle import CANDIDATE, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
@@ -170,6 +170,7 @@ def bifurcation(
     model.parameter(param)
     if not 1 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 1..periods ({periods})")
+    check_window(model, model.params(base), periods, keep, settle)
     protocol = {
         "periods": int(periods),
         "keep": int(keep),

@@ -28,7 +28,7 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of
-from ..engine.settle import check_settle, measure_window
+from ..engine.settle import check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
@@ -160,6 +160,7 @@ def chaos_map(
         raise ValueError(f"the two parameters of a chaos map must differ, got {x!r} twice")
     if not 2 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 2..periods ({periods})")
+    check_window(model, model.params(base), periods, keep, settle)
     protocol = {
         "periods": int(periods),
         "keep": int(keep),
