@@ -36,6 +36,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from ..engine.model import load_model
 from ..engine.tables import write_table
 from .columns import BENCH_COLUMNS
@@ -178,8 +180,16 @@ def _our_core_tables(
     log("where the steps go (step log by switching surface)")
     tables["bench_steps"] = attribution_table(model, p)
     if not quick:
-        log("levers")
-        tables["bench_levers"] = bench_levers(model, p, ref, repeats=3)
+        log("levers, on the half-car and on the car that can leave the road")
+        contact = load_model("halfcar_contact")
+        pc = contact.params({"f": p["f"], "alpha": p["alpha"]})
+        tables["bench_levers"] = pd.concat(
+            [
+                bench_levers(model, p, ref, repeats=3),
+                bench_levers(contact, pc, reference_state(contact, pc), repeats=3),
+            ],
+            ignore_index=True,
+        )
     return tables
 
 

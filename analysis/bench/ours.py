@@ -191,7 +191,7 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     Returns
     -------
     pandas.DataFrame
-        bench_levers.csv: per configuration (all levers on first) ``wall_s_best`` [s] of the
+        bench_levers.csv: the ``model``; per configuration (all levers on first) ``wall_s_best`` [s] of the
         400 s run, ``error_t10`` (max absolute state error at t = 10 s against ``ref``),
         ``rhs_evaluations`` of the 400 s run and ``slowdown_vs_default`` (wall time / that with
         all levers on).
@@ -247,4 +247,5 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
         rows.append({"lever": label, "wall_s_best": t, "error_t10": e, "rhs_evaluations": n})
     frame = pd.DataFrame(rows)
     frame["slowdown_vs_default"] = frame["wall_s_best"] / base[0]
+    frame.insert(0, "model", model.name)
     return frame

@@ -380,13 +380,13 @@ def _lever_lines(levers: pd.DataFrame) -> list[str]:
     """Each speed lever switched off in turn."""
     lines = [
         "",
-        "Levers (400 s run at the default tolerance, best of 3):",
+        "Levers (400 s run at the default tolerance, best of 3; slowdown against the same model with all on):",
         "",
-        "| configuration | wall s | slowdown | error at 10 s | RHS evaluations |",
-        "|---|---|---|---|---|",
+        "| model | configuration | wall s | slowdown | error at 10 s | RHS evaluations |",
+        "|---|---|---|---|---|---|",
     ]
     return lines + [
-        f"| {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error_t10:.1e} | {r.rhs_evaluations:.3g} |"
+        f"| {r.model} | {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error_t10:.1e} | {r.rhs_evaluations:.3g} |"
         for r in levers.itertuples()
     ]
 
