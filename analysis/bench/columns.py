@@ -65,6 +65,8 @@ BENCH_COLUMNS: dict[str, Column] = {
     "ns_per_call_median": Column("ns", "one RHS evaluation, median of 5 loops", ESTIMATE),
     "max_rel_difference": Column("1", "largest relative difference between the two RHS", ERROR),
     "model": Column(_TEXT, "the model the levers are switched on"),
+    "error": Column("m, rad, m/s, rad/s", "max absolute state error at error_at_s against DOP853 at rtol 1e-13", ERROR),
+    "error_at_s": Column("s", "when the error is measured, from rest", EXACT),
     "lever": Column(_TEXT, "the speed lever switched off (or all on)"),
     "slowdown_vs_default": Column("1", "wall time / that with all levers on", ESTIMATE),
     "surface": Column(_TEXT, "the switching surface a step is nearest (or away from any crossing)"),

@@ -169,8 +169,10 @@ INTEGRATOR_LEVERS = {
 }
 
 
-def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats: int) -> pd.DataFrame:
-    """Each speed lever off in turn: 400 s run at the default tolerance, and the error at t = 10 s.
+def bench_levers(
+    model: Model, p: dict[str, float], ref: np.ndarray, *, repeats: int, t_error: float = T_ERROR
+) -> pd.DataFrame:
+    """Each speed lever off in turn: 400 s run at the default tolerance, and the error at ``t_error``.
 
     The levers: switching surfaces located (events), exponents frozen into the code,
     ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion), and
@@ -183,16 +185,19 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
     p
         Its parameters by name.
     ref
-        The reference state at t = 10 s (:func:`~analysis.bench.work.reference_state`), in the
-        state units (m, rad, m/s, rad/s).
+        The reference state at ``t_error`` (:func:`~analysis.bench.work.reference_state`), in
+        the state units (m, rad, m/s, rad/s).
     repeats
         Timed runs per configuration (the best is kept).
+    t_error
+        When the error is measured [s]: 10 s, or earlier for a motion whose chaos amplifies the
+        integration error to the size of the state by then (the contact car's, at 1 s).
 
     Returns
     -------
     pandas.DataFrame
         bench_levers.csv: the ``model``; per configuration (all levers on first) ``wall_s_best`` [s] of the
-        400 s run, ``error_t10`` (max absolute state error at t = 10 s against ``ref``),
+        400 s run, ``error`` (max absolute state error at ``error_at_s`` against ``ref``),
         ``rhs_evaluations`` of the 400 s run and ``slowdown_vs_default`` (wall time / that with
         all levers on).
     """
@@ -204,21 +209,19 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
         period = m.forcing_period(q)
         y0 = np.zeros(m.n_state)
         best = measure(lambda: run_segment(m, w, 0.0, y0, LONG_PERIODS * period, solver, period=period), repeats)
-        err = float(np.abs(run_segment(m, w, 0.0, y0, T_ERROR, solver, period=period).y - ref).max())
+        err = float(np.abs(run_segment(m, w, 0.0, y0, t_error, solver, period=period).y - ref).max())
         return min(best.seconds), err, best.result.n_rhs
 
     rows = []
     base = timing(model, Solver(), p)
-    rows.append({"lever": "all on (default)", "wall_s_best": base[0], "error_t10": base[1], "rhs_evaluations": base[2]})
+    rows.append({"lever": "all on (default)", "wall_s_best": base[0], "error": base[1], "rhs_evaluations": base[2]})
     t, e, n = timing(model, Solver(events=False), p)
     rows.append(
-        {"lever": "switching surfaces not located (events off)", "wall_s_best": t, "error_t10": e, "rhs_evaluations": n}
+        {"lever": "switching surfaces not located (events off)", "wall_s_best": t, "error": e, "rhs_evaluations": n}
     )
     free = load_model(model.name, unfreeze=True)
     t, e, n = timing(free, Solver(), p)
-    rows.append(
-        {"lever": "exponents not frozen (pow at run time)", "wall_s_best": t, "error_t10": e, "rhs_evaluations": n}
-    )
+    rows.append({"lever": "exponents not frozen (pow at run time)", "wall_s_best": t, "error": e, "rhs_evaluations": n})
     portable = Model(model.name, model.entry, model.sources, "portable build")
     portable.__dict__["native"] = build(
         f"hc_{model.name}_portable",
@@ -228,7 +231,7 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
         flags=BASE_COMPILE_ARGS,
     )
     t, e, n = timing(portable, Solver(), p)
-    rows.append({"lever": "no -march=native", "wall_s_best": t, "error_t10": e, "rhs_evaluations": n})
+    rows.append({"lever": "no -march=native", "wall_s_best": t, "error": e, "rhs_evaluations": n})
     spec = builtin_spec(model.name)
     g = generate(spec, phase_shifts=False)
     unshifted = Model(model.name, g.manifest, g.files, "no phase-shift expansion")
@@ -237,15 +240,16 @@ def bench_levers(model: Model, p: dict[str, float], ref: np.ndarray, *, repeats:
         {
             "lever": "road sin/cos not shared (two sincos per RHS)",
             "wall_s_best": t,
-            "error_t10": e,
+            "error": e,
             "rhs_evaluations": n,
         }
     )
     for lever, label in INTEGRATOR_LEVERS.items():
         with levers(**{lever: 0}):
             t, e, n = timing(model, Solver(), p)
-        rows.append({"lever": label, "wall_s_best": t, "error_t10": e, "rhs_evaluations": n})
+        rows.append({"lever": label, "wall_s_best": t, "error": e, "rhs_evaluations": n})
     frame = pd.DataFrame(rows)
     frame["slowdown_vs_default"] = frame["wall_s_best"] / base[0]
     frame.insert(0, "model", model.name)
+    frame.insert(4, "error_at_s", float(t_error))
     return frame

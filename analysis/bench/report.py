@@ -382,11 +382,11 @@ def _lever_lines(levers: pd.DataFrame) -> list[str]:
         "",
         "Levers (400 s run at the default tolerance, best of 3; slowdown against the same model with all on):",
         "",
-        "| model | configuration | wall s | slowdown | error at 10 s | RHS evaluations |",
+        "| model | configuration | wall s | slowdown | error (at t s) | RHS evaluations |",
         "|---|---|---|---|---|---|",
     ]
     return lines + [
-        f"| {r.model} | {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error_t10:.1e} | {r.rhs_evaluations:.3g} |"
+        f"| {r.model} | {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error:.1e} (at {r.error_at_s:g}) | {r.rhs_evaluations:.3g} |"
         for r in levers.itertuples()
     ]
 

@@ -30,6 +30,9 @@ from ..engine.solver import Solver
 
 #: t of the error of (a)
 T_ERROR = 10.0
+#: The contact car's errors are measured at 1 s: it is chaotic from rest (lambda_1 about 1.7
+#: 1/s at the paper's point), and by 10 s even rtol 1e-10 is 1 m or rad from a 1e-13 reference.
+CONTACT_T_ERROR = 1.0
 #: forcing periods of (b) and of the ensemble (the paper's 1440)
 LONG_PERIODS = 1440
 #: atol = ATOL_PER_RTOL * rtol for every tolerance-controlled method
@@ -155,8 +158,8 @@ class Method:
     label: Callable[[Any], str] = rtol_label
 
 
-def reference_state(model: Model, p: dict[str, float]) -> np.ndarray:
-    """The state at t = T_ERROR from rest: ours, DOP853 at rtol 1e-13.
+def reference_state(model: Model, p: dict[str, float], t: float = T_ERROR) -> np.ndarray:
+    """The state at ``t`` (default T_ERROR) from rest: ours, DOP853 at rtol 1e-13.
 
     Parameters
     ----------
@@ -164,16 +167,18 @@ def reference_state(model: Model, p: dict[str, float]) -> np.ndarray:
         The model.
     p
         Its parameters by name (``f`` [Hz] sets the forcing period).
+    t
+        When [s].
 
     Returns
     -------
     numpy.ndarray
-        The state at t = :data:`T_ERROR` (10 s), in the state units, computed with
+        The state at ``t`` (:data:`T_ERROR`, 10 s, by default), in the state units, computed with
         ``rtol = 1e-13``, ``atol = 1e-15``: the truth the errors of (a) are measured against.
     """
     w = model.work(p)
     return run_segment(
-        model, w, 0.0, np.zeros(model.n_state), T_ERROR, Solver("dop853", 1e-13, 1e-15), period=model.forcing_period(p)
+        model, w, 0.0, np.zeros(model.n_state), t, Solver("dop853", 1e-13, 1e-15), period=model.forcing_period(p)
     ).y
 
 
