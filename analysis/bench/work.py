@@ -31,7 +31,7 @@ from ..engine.solver import Solver
 #: t of the error of (a)
 T_ERROR = 10.0
 #: The contact car's errors are measured at 1 s: it is chaotic from rest (lambda_1 about 1.7
-#: 1/s at the paper's point), and by 10 s even rtol 1e-10 is 1 m or rad from a 1e-13 reference.
+#: 1/s at the paper's point), and by 10 s even rtol 1e-10 is about 1 (in the state's units) from a 1e-13 reference.
 CONTACT_T_ERROR = 1.0
 #: forcing periods of (b) and of the ensemble (the paper's 1440)
 LONG_PERIODS = 1440
