@@ -179,7 +179,7 @@ def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: boo
     failed, total = result.failed_points
     folders = sorted({str(p.parent) for p in result.paths})
     LOG.info(
-        f"ran {command}: {len(result.paths)} files (the tables' .json sidecars besides) in "
+        f"ran {command}: {len(result.paths)} files (plus each table's .json sidecar) in "
         f"{', '.join(folders) or '(none)'}, "
         f"{result.seconds:.1f} s" + (f", {failed} of {total} points failed" if failed else "")
     )

@@ -39,7 +39,9 @@ from analysis.engine.integrate import IntegrationError, OutputTooLargeError
 from analysis.engine.model import Model
 from analysis.engine.sweeps import LOCK_NAME, PartStore, Sweep, run
 from analysis.engine.workers import process_pool
-from analysis.studies.bifurcation import SWEEP_SOLVER, bifurcation_study
+from analysis.studies.bifurcation import SWEEP_SOLVER, bifurcation, bifurcation_study
+from analysis.studies.chaos_map import chaos_map
+from analysis.studies.frequency_response import Dwell, frequency_response
 
 ROOT = Path(__file__).resolve().parents[1]
 HELPERS = ROOT / "tests" / "helpers"
@@ -562,21 +564,24 @@ def test_samples_beyond_the_memory_budget_are_refused_before_allocating(monkeypa
 def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):
     monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")  # 65536 states of 2 components
     window = {"param": "w", "values": (1.0, 1.1), "periods": 70_000, "keep": 10}
-    with pytest.raises(OutputTooLargeError, match=r"periods=70000, keep=10: the transient's, kept .*\(settle\)"):
-        bifurcation_study(duffing, None, tmp_path, **window, settle=1e-6, executor=cf.ThreadPoolExecutor(1))
+    too_many = r"periods=70000, keep=10: the transient's, kept .*--settle 0 integrates every period"
+    with pytest.raises(OutputTooLargeError, match=too_many), cf.ThreadPoolExecutor(1) as pool:
+        bifurcation_study(duffing, None, tmp_path, **window, settle=1e-6, executor=pool)
     assert list(tmp_path.iterdir()) == []  # refused before any point ran
-    # without settling only the kept states are stored: the same sweep runs (one point, shortened)
-    result = bifurcation_study(
-        duffing,
-        None,
-        tmp_path,
-        **{**window, "values": (1.0,), "periods": 66_000},
-        settle=None,
-        lyapunov=False,
-        solver=SWEEP_SOLVER.replace(rtol=1e-6),
-        executor=cf.ThreadPoolExecutor(1),
-        progress=False,
-    )
+    with pytest.raises(OutputTooLargeError, match=too_many):
+        chaos_map(duffing, None, "w", (1.0,), "F", (0.1,), periods=70_000, keep=10, settle=1e-6)
+    with pytest.raises(OutputTooLargeError, match=r"periods=66010, keep=10: the transient's"):
+        frequency_response(duffing, None, (1.0, 1.1), dwell=Dwell(66_000, 10, floor_frequency=None), settle=1e-6)
+    with pytest.raises(ValueError, match=r"settle=0\.0 must be a distance"):  # a bad settle is named first
+        bifurcation(duffing, None, "w", (1.0,), periods=70_000, keep=10, settle=0.0)
+    # 66000 periods: too many to keep when settling, yet the same sweep runs without settling
+    with pytest.raises(OutputTooLargeError):
+        bifurcation(duffing, None, "w", (1.0,), periods=66_000, keep=10, settle=1e-6)
+    with cf.ThreadPoolExecutor(1) as pool:
+        result = bifurcation_study(
+            duffing, None, tmp_path, **{**window, "values": (1.0,), "periods": 66_000}, settle=None, lyapunov=False,
+            solver=SWEEP_SOLVER.replace(rtol=1e-6), executor=pool, progress=False,
+        )  # fmt: skip
     assert result.data["per_value"]["status"].eq("ok").all() and len(result.data["section"]) == 10
 
 

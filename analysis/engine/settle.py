@@ -253,7 +253,7 @@ def check_window(model: Model, params: Mapping[str, float], periods: int, keep: 
 
     :func:`measure_window` keeps the ``keep`` measured strobe states and, when it settles,
     the transient's too (to find the orbit it repeats). A sweep calls this once, so that
-    ``--periods 1e12 --settle 1e-6`` is one error rather than one per point.
+    ``--periods 1000000000000`` is one error rather than one per point.
 
     Parameters
     ----------
@@ -268,11 +268,19 @@ def check_window(model: Model, params: Mapping[str, float], periods: int, keep: 
 
     Raises
     ------
+    ValueError
+        For a ``settle`` that :func:`check_settle` refuses.
     OutputTooLargeError
         Naming the memory the strobe states would take, the budget, and the periods.
     """
+    check_settle(settle)
     kept = max(int(keep), int(periods) - int(keep) if settle is not None else 0)
-    why = "the transient's, kept to find a periodic orbit (settle)" if kept > keep else "the measured ones"
+    why = (
+        "the transient's, kept to find a periodic orbit; --settle 0 integrates every period and keeps "
+        "only the measured ones"
+        if kept > keep
+        else "the measured ones"
+    )
     check_samples(model, kept, model.forcing_period(params), note=f" (periods={periods}, keep={keep}: {why})")
 
 

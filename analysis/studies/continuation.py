@@ -120,6 +120,12 @@ def label_jumps(
         One row per jump (sweep, the parameter on either side, coordinates) with the bifurcation
         that explains it (its value in ``bifurcation_<param>``), or "none within ..."; the sweeps
         in their order, each sweep's jumps in the order the sweep meets them.
+
+    Raises
+    ------
+    ValueError
+        When ``jumps`` has no ``<param>_before, <param>_after`` columns (:func:`jump_table_columns
+        <analysis.studies.frequency_response.jump_table_columns>`).
     """
     before, after = jump_table_columns(jumps, param)
     at = f"bifurcation_{param}"
@@ -363,6 +369,11 @@ def continuation_study(
     -------
     StudyResult
         Table ``continuation_<param>`` (and ``frequency_response_jumps_labelled`` given jumps).
+
+    Raises
+    ------
+    ValueError
+        Before any branch is computed, for ``jumps`` without the columns of ``param``.
     """
     chosen = model.select(coordinates)
     overlay = sweep if sweep is not None and param in sweep else None

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from ..engine.model import Model
-from ..engine.settle import check_settle, measure_window
+from ..engine.settle import check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
@@ -220,6 +220,10 @@ def frequency_response(
     if param is None:
         raise ValueError(f"model {model.name!r} has no single forcing-frequency parameter: give param=")
     model.parameter(param)
+    for v in values:  # every step's dwell, before the sweep runs: one error, not one per step
+        at = model.params({**(base or {}), param: v})
+        n_tr, n_meas = dwell.periods(model.forcing_period(at))
+        check_window(model, at, n_tr + n_meas, n_meas, settle)
     full = {"dwell": asdict(dwell), "solver": solver.as_dict(), "settle": check_settle(settle), **(protocol or {})}
     branches = {"up": tuple(values), "down": tuple(reversed(values))}
     return Continuation(name, model, model.params(base), param, branches, frequency_response_step, full)
