@@ -201,27 +201,35 @@ def bench_levers(
         ``rhs_evaluations`` of the 400 s run and ``slowdown_vs_default`` (wall time / that with
         all levers on).
     """
-    from derivation.codegen import generate
-    from derivation.models import builtin_spec
 
-    def timing(m: Model, solver: Solver, q: dict[str, float]) -> tuple[float, float, int]:
-        w = m.work(q)
-        period = m.forcing_period(q)
+    def timing(m: Model, solver: Solver) -> dict[str, float]:
+        w = m.work(p)
+        period = m.forcing_period(p)
         y0 = np.zeros(m.n_state)
         best = measure(lambda: run_segment(m, w, 0.0, y0, LONG_PERIODS * period, solver, period=period), repeats)
         err = float(np.abs(run_segment(m, w, 0.0, y0, t_error, solver, period=period).y - ref).max())
-        return min(best.seconds), err, best.result.n_rhs
+        return {"wall_s_best": min(best.seconds), "error": err, "rhs_evaluations": best.result.n_rhs}
 
-    rows = []
-    base = timing(model, Solver(), p)
-    rows.append({"lever": "all on (default)", "wall_s_best": base[0], "error": base[1], "rhs_evaluations": base[2]})
-    t, e, n = timing(model, Solver(events=False), p)
-    rows.append(
-        {"lever": "switching surfaces not located (events off)", "wall_s_best": t, "error": e, "rhs_evaluations": n}
-    )
-    free = load_model(model.name, unfreeze=True)
-    t, e, n = timing(free, Solver(), p)
-    rows.append({"lever": "exponents not frozen (pow at run time)", "wall_s_best": t, "error": e, "rhs_evaluations": n})
+    rows = [
+        {"lever": "all on (default)", **timing(model, Solver())},
+        {"lever": "switching surfaces not located (events off)", **timing(model, Solver(events=False))},
+    ]
+    rows += [{"lever": label, **timing(variant, Solver())} for label, variant in _rebuilt_variants(model)]
+    for lever, label in INTEGRATOR_LEVERS.items():
+        with levers(**{lever: 0}):
+            rows.append({"lever": label, **timing(model, Solver())})
+    frame = pd.DataFrame(rows)
+    frame["slowdown_vs_default"] = frame["wall_s_best"] / rows[0]["wall_s_best"]
+    frame.insert(0, "model", model.name)
+    frame.insert(4, "error_at_s", float(t_error))
+    return frame
+
+
+def _rebuilt_variants(model: Model) -> list[tuple[str, Model]]:
+    """The model rebuilt without each code-generation lever: (what is off, the model)."""
+    from derivation.codegen import generate
+    from derivation.models import builtin_spec
+
     portable = Model(model.name, model.entry, model.sources, "portable build")
     portable.__dict__["native"] = build(
         f"hc_{model.name}_portable",
@@ -230,26 +238,12 @@ def bench_levers(
         cdef(),
         flags=BASE_COMPILE_ARGS,
     )
-    t, e, n = timing(portable, Solver(), p)
-    rows.append({"lever": "no -march=native", "wall_s_best": t, "error": e, "rhs_evaluations": n})
-    spec = builtin_spec(model.name)
-    g = generate(spec, phase_shifts=False)
-    unshifted = Model(model.name, g.manifest, g.files, "no phase-shift expansion")
-    t, e, n = timing(unshifted, Solver(), p)
-    rows.append(
-        {
-            "lever": "road sin/cos not shared (two sincos per RHS)",
-            "wall_s_best": t,
-            "error": e,
-            "rhs_evaluations": n,
-        }
-    )
-    for lever, label in INTEGRATOR_LEVERS.items():
-        with levers(**{lever: 0}):
-            t, e, n = timing(model, Solver(), p)
-        rows.append({"lever": label, "wall_s_best": t, "error": e, "rhs_evaluations": n})
-    frame = pd.DataFrame(rows)
-    frame["slowdown_vs_default"] = frame["wall_s_best"] / base[0]
-    frame.insert(0, "model", model.name)
-    frame.insert(4, "error_at_s", float(t_error))
-    return frame
+    g = generate(builtin_spec(model.name), phase_shifts=False)
+    return [
+        ("exponents not frozen (pow at run time)", load_model(model.name, unfreeze=True)),
+        ("no -march=native", portable),
+        (
+            "road sin/cos not shared (two sincos per RHS)",
+            Model(model.name, g.manifest, g.files, "no phase-shift expansion"),
+        ),
+    ]
