@@ -300,6 +300,7 @@ def branch_label(name: str, periods: int) -> str:
 
 
 def _search_protocol(
+    interval: tuple[str, float, float],
     seeds: Sequence[tuple[float, np.ndarray]],
     branches: Sequence[tuple[str, Branch]],
     *,
@@ -307,8 +308,12 @@ def _search_protocol(
     max_points: int,
     doubled: bool,
 ) -> dict[str, Any]:
-    """How the branches were searched for and followed, and why each ended (for the table's sidecar)."""
+    """The interval, how the branches were searched for and followed, and why each ended (the sidecar's)."""
+    param, start, stop = interval
     return {
+        "param": param,
+        "start": start,
+        "stop": stop,
         "shooting": SHOOTING.as_dict(),
         "newton_tol": 1e-9,
         "period_doubled_branches": doubled,
@@ -376,23 +381,17 @@ def continuation_study(
         Before any branch is computed, for ``jumps`` without the columns of ``param``.
     """
     chosen = model.select(coordinates)
-    overlay = sweep if sweep is not None and param in sweep else None
-    if jumps is not None and overlay is not None:
-        jump_table_columns(jumps, param)  # refused before the branches are computed
+    overlay = _overlay(sweep, jumps, param)  # a jump table without param's columns: refused before any branch
     stem = name or f"continuation_{param}"
     writer = Writer(stem, model, params, out, table_format)
-    seeds = sweep_seeds(states, model, seed_spacing, param=param) if states is not None and param in states else []
-    seeds = [(v, y) for v, y in seeds if start <= v <= stop]
+    seeds = _seeds_within(states, model, seed_spacing, param, start, stop)
     branches = periodic_branches(
         model, params, param, start, stop, seeds=seeds, max_points=max_points, period_doubled=period_doubled
     )
     table = continuation_table(model, branches)
-    protocol = {
-        "param": param,
-        "start": start,
-        "stop": stop,
-        **_search_protocol(seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled),
-    }
+    protocol = _search_protocol(
+        (param, start, stop), seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled
+    )
     writer.table(stem, table, protocol, columns=continuation_columns(model, param))
     labelled = None
     if jumps is not None and overlay is not None:
@@ -404,6 +403,22 @@ def continuation_study(
         continuation_figure(model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title)
     )
     return writer.result(table=table, labelled=labelled, branches=branches)
+
+
+def _overlay(sweep: pd.DataFrame | None, jumps: pd.DataFrame | None, param: str) -> pd.DataFrame | None:
+    """The sweep drawn under the branches (None: none in ``param``), its jumps checked for ``param``'s columns."""
+    overlay = sweep if sweep is not None and param in sweep else None
+    if jumps is not None and overlay is not None:
+        jump_table_columns(jumps, param)
+    return overlay
+
+
+def _seeds_within(
+    states: pd.DataFrame | None, model: Model, spacing: float, param: str, start: float, stop: float
+) -> list[tuple[float, np.ndarray]]:
+    """The frequency response's end states every ``spacing`` of ``param`` in [start, stop], as seeds."""
+    seeds = sweep_seeds(states, model, spacing, param=param) if states is not None and param in states else []
+    return [(v, y) for v, y in seeds if start <= v <= stop]
 
 
 def _read_if_present(path: Path) -> pd.DataFrame | None:
