@@ -52,13 +52,14 @@ MIN_WAIT = 20
 MAX_PERIOD = 1000
 #: A test is tried only where the strobe states repeat with period m to this (relative to amplitude).
 CANDIDATE = 1e-3
-#: lambda_1 leaves out the first ``ALIGN_PERIODS`` periods of the window: its tangent vector
-#: starts as a unit displacement of the first state, in the mixed units of the state, and its
-#: stretch over the first period is that of the start vector turning into the flow, not a growth
-#: rate (on the half-car about 2.8 nats: +0.04 1/s over the 250 periods of the paper's window,
-#: enough to call periodic orbits chaotic). Leaving out more (5 to 100 periods) moved lambda_1
-#: by less than its standard error where it was measured (docs/methods.md).
-ALIGN_PERIODS = 1
+#: lambda_1 leaves out the first ``ALIGN_PERIODS`` periods of the window (at most half of it): its
+#: tangent vector starts as a unit displacement of the first state, in the mixed units of the
+#: state, and its stretch while it turns into the flow is not a growth rate. On the half-car the
+#: first period alone stretches it by about 2.8 nats (+0.04 1/s over the paper's 250-period
+#: window, enough to call periodic orbits chaotic); leaving out one period still left lambda_1
+#: high by 0.004 to 0.018 1/s at chaotic points against 40 000-period runs, and ten remove most
+#: of that (docs/methods.md).
+ALIGN_PERIODS = 10
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
 #: applies the same Jacobians hundreds of times, so their error adds up coherently where the
 #: integrated window's errors vary from period to period.
@@ -135,23 +136,24 @@ class Window:
     h: float = 0.0
 
     def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
-        """lambda_1 over the window after its alignment period, and its batch-means standard error [1/s].
+        """lambda_1 over the window after its alignment periods, and its batch-means standard error [1/s].
 
         The first :func:`alignment_periods` periods of the window turn the tangent vector into
-        the flow; their stretch is left out (:data:`ALIGN_PERIODS`), and the standard error's
-        blocks start after them too.
+        the flow; their stretch is left out (:data:`ALIGN_PERIODS`, at most half the window),
+        and the standard error's blocks start after them too.
 
         Parameters
         ----------
         period : float
             The forcing period [s].
         n_blocks : int
-            Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`).
+            Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`); fewer,
+            two periods each, in a window too short for them (under 29 periods for 10 blocks).
 
         Returns
         -------
         tuple of float
-            ``(lambda1, stderr)``.
+            ``(lambda1, stderr)``; the error is NaN for a window of under 5 periods.
 
         Raises
         ------
@@ -164,12 +166,12 @@ class Window:
         align = min(alignment_periods(keep), len(self.history))
         rows = self.history[align - 1 :] if align else self.history
         aligned = float(self.history[align - 1, 1]) if align else 0.0
-        stderr = batch_stderr(rows[:, 0], rows[:, 1:], n_blocks)[0]
+        stderr = batch_stderr(rows[:, 0], rows[:, 1:], max(2, min(n_blocks, len(rows) // 2)))[0]
         return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
 
 
 def alignment_periods(keep: int) -> int:
-    """The periods at the start of a window of ``keep`` that lambda_1 leaves out (0 for a window of 1).
+    """The periods at the start of a window of ``keep`` that lambda_1 leaves out (at most half of them).
 
     Parameters
     ----------
@@ -179,9 +181,9 @@ def alignment_periods(keep: int) -> int:
     Returns
     -------
     int
-        :data:`ALIGN_PERIODS`, or 0 when ``keep`` is not longer than that.
+        :data:`ALIGN_PERIODS`, or half the window (rounded down) when that is fewer.
     """
-    return ALIGN_PERIODS if keep > ALIGN_PERIODS else 0
+    return min(ALIGN_PERIODS, keep // 2)
 
 
 def measure_window(

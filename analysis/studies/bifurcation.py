@@ -3,8 +3,8 @@
 For every value of the parameter the model is integrated from zero initial conditions for
 ``periods`` forcing periods and the last ``keep`` strobe states are kept (the paper's Figs.
 4-6: 1440 and 250). The largest Lyapunov exponent of the same kept window rides along (one
-tangent vector on the same trajectory; its first period, in which the vector turns into the
-flow, is left out: :data:`analysis.engine.settle.ALIGN_PERIODS`), and the motion of each value is classified as
+tangent vector on the same trajectory; its first ten periods, in which the vector turns into
+the flow, are left out: :data:`analysis.engine.settle.ALIGN_PERIODS`), and the motion of each value is classified as
 period-n, chaotic (lambda_1 above three standard errors) or unresolved.
 """
 
@@ -21,7 +21,7 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
-from ..engine.settle import CANDIDATE, check_settle, check_window, measure_window
+from ..engine.settle import ALIGN_PERIODS, CANDIDATE, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
@@ -70,8 +70,8 @@ def bifurcation_columns(model: Model, param: str) -> dict[str, Column]:
         "value_deg": Column("deg", f"the value of {param} in degrees", 12, param),
         "lambda1": Column(
             "1/s",
-            "largest Lyapunov exponent over the kept strobe window after its first period, in which the tangent "
-            "vector (renormalised every period) turns into the flow",
+            f"largest Lyapunov exponent over the kept strobe window after its first {ALIGN_PERIODS} periods (at "
+            "most half the window), in which the tangent vector (renormalised every period) turns into the flow",
             ESTIMATE,
             "λ₁",
         ),

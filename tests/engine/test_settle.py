@@ -52,13 +52,15 @@ def test_lambda1_leaves_out_the_tangent_vectors_alignment():
     orbit are a complex pair, so lambda_1 = lambda_2 = -c / (2 m) = -1 1/s exactly. Its natural
     frequency is 20 rad/s: the window's start vector, a unit displacement, stretches about 20-fold
     into its first velocity, which the estimate over the whole window took for growth (-0.60
-    over 20 periods)."""
+    over 20 periods). The 20-period window leaves out its first 10 and still has a standard error
+    (from fewer, 2-period blocks)."""
     model = load_model(Path(__file__).resolve().parents[2] / "docs" / "examples" / "oscillator.py")
     p = model.params(c=2.0)
     period = model.forcing_period(p)
     for settle in (None, SETTLE):
         short = measure_window(model, p, SWEEP_SOLVER, periods=200, keep=20, settle=settle)
-        assert short.lambda1(period)[0] == pytest.approx(-1.0, abs=0.08), settle
+        lam, stderr = short.lambda1(period)
+        assert lam == pytest.approx(-1.0, abs=0.08) and np.isfinite(stderr), settle
         long = measure_window(model, p, SWEEP_SOLVER, periods=2200, keep=2000, settle=settle)
         assert long.lambda1(period)[0] == pytest.approx(-1.0, abs=2e-3), settle
 
