@@ -135,12 +135,12 @@ class Window:
     end: np.ndarray
     h: float = 0.0
 
-    def lambda1(self, period: float, n_blocks: int = 10) -> tuple[float, float]:
+    def lambda1(self, period: float, n_blocks: int = 10, align: int = ALIGN_PERIODS) -> tuple[float, float]:
         """lambda_1 over the window after its alignment periods, and its batch-means standard error [1/s].
 
-        The first :func:`alignment_periods` periods of the window turn the tangent vector into
-        the flow; their stretch is left out (:data:`ALIGN_PERIODS`, at most half the window),
-        and the standard error's blocks start after them too.
+        The first ``align`` periods of the window (at most half of it: :func:`alignment_periods`)
+        turn the tangent vector into the flow; their stretch is left out, and the standard
+        error's blocks start after them too.
 
         Parameters
         ----------
@@ -149,6 +149,8 @@ class Window:
         n_blocks : int
             Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`); fewer,
             two periods each, in a window too short for them (under 29 periods for 10 blocks).
+        align : int
+            The periods left out at the window's start (default :data:`ALIGN_PERIODS`).
 
         Returns
         -------
@@ -163,27 +165,36 @@ class Window:
         if self.history is None:
             raise ValueError("the window carried no tangent vector (lyapunov=False): no lambda_1")
         keep = len(self.samples)
-        align = min(alignment_periods(keep), len(self.history))
+        align = min(alignment_periods(keep, align), len(self.history))
         rows = self.history[align - 1 :] if align else self.history
         aligned = float(self.history[align - 1, 1]) if align else 0.0
         stderr = batch_stderr(rows[:, 0], rows[:, 1:], max(2, min(n_blocks, len(rows) // 2)))[0]
         return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
 
 
-def alignment_periods(keep: int) -> int:
-    """The periods at the start of a window of ``keep`` that lambda_1 leaves out (at most half of them).
+def alignment_periods(keep: int, align: int = ALIGN_PERIODS) -> int:
+    """The periods at the start of a window of ``keep`` that lambda_1 leaves out: ``align``, at most half of them.
 
     Parameters
     ----------
     keep : int
         The window's periods.
+    align : int
+        The periods asked for (default :data:`ALIGN_PERIODS`).
 
     Returns
     -------
     int
-        :data:`ALIGN_PERIODS`, or half the window (rounded down) when that is fewer.
+        ``align``, or half the window (rounded down) when that is fewer.
+
+    Raises
+    ------
+    ValueError
+        For a negative ``align``.
     """
-    return min(ALIGN_PERIODS, keep // 2)
+    if align < 0:
+        raise ValueError(f"align={align} must be a number of periods >= 0")
+    return min(int(align), keep // 2)
 
 
 def measure_window(

@@ -100,7 +100,8 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
     params : dict of str to float
         The point's full parameters.
     protocol : mapping
-        ``periods``, ``keep``, ``lyapunov``, ``settle`` and the solver settings.
+        ``periods``, ``keep``, ``lyapunov``, ``lambda1_align`` (the window's periods lambda_1
+        leaves out: :data:`~analysis.engine.settle.ALIGN_PERIODS`), ``settle`` and the solver settings.
 
     Returns
     -------
@@ -123,7 +124,8 @@ def bifurcation_point(model: Model, params: dict[str, float], protocol: Mapping[
     frame.insert(0, STROBE_INDEX, np.arange(n - keep + 1, n + 1))
     frame[SETTLED_AT] = window.orbit.start if window.orbit is not None else 0
     if lyapunov:
-        frame["lambda1"], frame["lambda1_stderr"] = window.lambda1(model.forcing_period(params))
+        period = model.forcing_period(params)
+        frame["lambda1"], frame["lambda1_stderr"] = window.lambda1(period, align=int(protocol["lambda1_align"]))
     return frame
 
 
@@ -175,6 +177,7 @@ def bifurcation(
         "periods": int(periods),
         "keep": int(keep),
         "lyapunov": bool(lyapunov),
+        "lambda1_align": ALIGN_PERIODS,
         "solver": solver.as_dict(),
         "y0": None,
         "settle": check_settle(settle),

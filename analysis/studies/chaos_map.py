@@ -3,7 +3,8 @@
 For each point of a grid of two parameters, from zero initial conditions: ``periods -
 keep`` transient forcing periods, then ``keep`` periods over which the largest Lyapunov
 exponent is averaged (one tangent vector on the same trajectory, re-orthonormalised every
-period; its standard error from 10 batch means), the strobe states are taken (for the
+period, its first :data:`~analysis.engine.settle.ALIGN_PERIODS` periods left out while it turns
+into the flow; its standard error from 10 batch means), the strobe states are taken (for the
 period) and the running max ``|x|`` of every coordinate is recorded. The period of the attractor
 is that of :func:`analysis.engine.orbits.period_of`: the smallest n with y(k + n) = y(k) at the
 section for every kept k, to 1e-3 of each state's largest ``|value|`` (or a divisor of n that the
@@ -28,7 +29,7 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of
-from ..engine.settle import check_settle, check_window, measure_window
+from ..engine.settle import ALIGN_PERIODS, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
@@ -59,7 +60,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     params : dict of str to float
         The point's full parameters.
     protocol : mapping
-        ``periods``, ``keep`` and ``solver`` (see :func:`chaos_map`).
+        ``periods``, ``keep``, ``solver``, ``settle`` and ``lambda1_align`` (see :func:`chaos_map`).
 
     Returns
     -------
@@ -78,7 +79,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         settle=protocol.get("settle"),
         max_period=MAX_PERIOD,
     )
-    lam, stderr = window.lambda1(model.forcing_period(params))
+    lam, stderr = window.lambda1(model.forcing_period(params), align=int(protocol["lambda1_align"]))
     assert window.maxabs is not None  # max_per_period > 0
     orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2))
     result: dict[str, Any] = {
@@ -167,6 +168,7 @@ def chaos_map(
         "solver": solver.as_dict(),
         "max_period": MAX_PERIOD,
         "settle": check_settle(settle),
+        "lambda1_align": ALIGN_PERIODS,
     }
     axes = {x: tuple(map(float, x_values)), y: tuple(map(float, y_values))}
     return Sweep(name or f"chaos_map_{x}_{y}", model, model.params(base), axes, chaos_map_point, protocol)

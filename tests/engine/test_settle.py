@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from analysis import load_model
 from analysis.engine.integrate import Grid, run_segment
 from analysis.engine.lyapunov import batch_stderr, lyapunov_spectrum
 from analysis.engine.orbits import period_of
-from analysis.engine.settle import measure_window
+from analysis.engine.settle import ALIGN_PERIODS, measure_window
 from analysis.engine.solver import Solver
 from analysis.studies.bifurcation import SETTLE, SWEEP_SOLVER, bifurcation
 from analysis.studies.chaos_map import chaos_map
@@ -63,6 +64,27 @@ def test_lambda1_leaves_out_the_tangent_vectors_alignment():
         assert lam == pytest.approx(-1.0, abs=0.08) and np.isfinite(stderr), settle
         long = measure_window(model, p, SWEEP_SOLVER, periods=2200, keep=2000, settle=settle)
         assert long.lambda1(period)[0] == pytest.approx(-1.0, abs=2e-3), settle
+
+
+def test_lambda1_leaves_out_the_periods_asked_for_and_the_sweeps_record_them(models):
+    """The accounting: lambda_1 is the stretch after the first ``align`` periods over the rest of
+    the window (0: the whole window's), ``align`` capped at half the window; the sweeps put it in
+    their protocol, so a sweep stored under another alignment is not resumed."""
+    model = models["duffing"]
+    p = model.params(LINEAR)
+    T = model.forcing_period(p)
+    window = _window(model, p, None, periods=60, keep=40)
+    history = window.history
+    assert window.lambda1(T, align=0)[0] == pytest.approx(window.log_r / (40 * T), rel=1e-12)
+    assert window.lambda1(T, align=7)[0] == pytest.approx((window.log_r - history[6, 1]) / (33 * T), rel=1e-12)
+    assert window.lambda1(T, align=35)[0] == window.lambda1(T, align=20)[0]
+    with pytest.raises(ValueError, match="align=-1"):
+        window.lambda1(T, align=-1)
+    sweeps = [bifurcation(model, None, "c", [0.4], periods=60, keep=40), chaos_map(model, None, "c", [0.4], "w", [0.8])]
+    for sweep in sweeps:
+        assert sweep.protocol["lambda1_align"] == ALIGN_PERIODS
+        other = dataclasses.replace(sweep, protocol={**sweep.protocol, "lambda1_align": 1})
+        assert other.key() != sweep.key()
 
 
 @pytest.mark.slow
