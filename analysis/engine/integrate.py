@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import numbers
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -636,6 +637,36 @@ def initial_state(model: Model, y0: Any) -> np.ndarray:
         The state, shape ``(n_state,)``.
     """
     return np.zeros(model.n_state) if y0 is None else model.state(y0, "y0")
+
+
+def nudged_start(model: Model, size: float) -> np.ndarray:
+    """Rest displaced by ``size`` along one fixed direction: a second start for the same point.
+
+    The direction is a unit vector in state space drawn once from a seeded generator, so every
+    point of a sweep, and every run of it, gets the same one; its components are in the states'
+    own units (metres beside metres per second), as the zero state's are.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    size : float
+        The displacement's Euclidean norm (> 0 and finite).
+
+    Returns
+    -------
+    numpy.ndarray
+        The state, shape ``(n_state,)``.
+
+    Raises
+    ------
+    ValueError
+        Naming ``size`` when it is not a positive finite number.
+    """
+    if not (isinstance(size, numbers.Real) and math.isfinite(size) and size > 0):
+        raise ValueError(f"size={size!r} must be a positive finite displacement of the start")
+    direction = np.random.default_rng(0).standard_normal(model.n_state)
+    return float(size) * direction / np.linalg.norm(direction)
 
 
 def simulate(

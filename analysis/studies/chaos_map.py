@@ -19,6 +19,7 @@ the column ``settled_at`` says after which period (0: every period integrated).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..engine.integrate import nudged_start
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of
 from ..engine.settle import ALIGN_PERIODS, check_settle, check_window, measure_window
@@ -43,11 +45,13 @@ from .bifurcation import (
     short_protocol,
     sweep_values,
 )
-from .options import positive_int
+from .options import positive_float, positive_int
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
 MAX_PERIOD = 32
+#: The columns a second start adds (:func:`chaos_map`'s ``second_start``).
+SECOND_START_COLUMNS = ("lambda1_second", "motion_second", "start_sensitive")
 
 
 def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[str, Any]) -> dict[str, Any]:
@@ -60,14 +64,32 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     params : dict of str to float
         The point's full parameters.
     protocol : mapping
-        ``periods``, ``keep``, ``solver``, ``settle`` and ``lambda1_align`` (see :func:`chaos_map`).
+        ``periods``, ``keep``, ``solver``, ``settle``, ``lambda1_align`` and ``second_start``
+        (see :func:`chaos_map`).
 
     Returns
     -------
     dict
         One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>,
-        settled_at (the period after which the window came from a settled orbit; 0: integrated).
+        settled_at (the period after which the window came from a settled orbit; 0: integrated);
+        with ``second_start``, also lambda1_second, motion_second and start_sensitive.
     """
+    measured = _measure(model, params, protocol, None)
+    window = measured.pop("window")
+    result: dict[str, Any] = {name: [value] for name, value in measured.items()}
+    assert window.maxabs is not None  # max_per_period > 0
+    for i, name in enumerate(model.coordinates):
+        result[f"max_abs_{name}"] = [float(window.maxabs[i])]
+    if protocol.get("second_start") is not None:
+        second = _measure(model, params, protocol, nudged_start(model, float(protocol["second_start"])))
+        result["lambda1_second"] = [second["lambda1"]]
+        result["motion_second"] = [second["motion"]]
+        result["start_sensitive"] = [second["motion"] != measured["motion"]]
+    return result
+
+
+def _measure(model: Model, params: dict[str, float], protocol: Mapping[str, Any], y0: Any) -> dict[str, Any]:
+    """The protocol's window from ``y0`` (None: rest), its lambda_1, period and label."""
     n, keep = int(protocol["periods"]), int(protocol["keep"])
     window = measure_window(
         model,
@@ -75,26 +97,24 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         Solver(**protocol["solver"]),
         periods=n,
         keep=keep,
+        y0=y0,
         max_per_period=16,
         settle=protocol.get("settle"),
         max_period=MAX_PERIOD,
     )
     lam, stderr = window.lambda1(model.forcing_period(params), align=int(protocol["lambda1_align"]))
-    assert window.maxabs is not None  # max_per_period > 0
     orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2))
-    result: dict[str, Any] = {
-        "lambda1": [lam],
-        "lambda1_stderr": [stderr],
-        "orbit_period": [orbit],
-        "motion": [classify_motion(orbit, lam, stderr)],
-        SETTLED_AT: [window.orbit.start if window.orbit is not None else 0],
+    return {
+        "window": window,
+        "lambda1": lam,
+        "lambda1_stderr": stderr,
+        "orbit_period": orbit,
+        "motion": classify_motion(orbit, lam, stderr),
+        SETTLED_AT: window.orbit.start if window.orbit is not None else 0,
     }
-    for i, name in enumerate(model.coordinates):
-        result[f"max_abs_{name}"] = [float(window.maxabs[i])]
-    return result
 
 
-def chaos_map_columns(model: Model, x: str) -> dict[str, Column]:
+def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -> dict[str, Column]:
     """What the chaos map's measured columns hold (its two parameters and ``orbit_period`` are known already).
 
     Parameters
@@ -103,6 +123,8 @@ def chaos_map_columns(model: Model, x: str) -> dict[str, Column]:
         The model.
     x : str
         One of its two parameters.
+    second_start : float, optional
+        The second start's displacement, if the map has one (its three columns).
 
     Returns
     -------
@@ -115,6 +137,15 @@ def chaos_map_columns(model: Model, x: str) -> dict[str, Column]:
         columns[f"max_abs_{c}"] = Column(
             model.unit(c), f"max |{c}| over the kept window (16 samples a forcing period)", INTEGRATED, f"max |{c}|"
         )
+    if second_start is not None:
+        start = f"from rest displaced by {second_start:g} (analysis.engine.integrate.nudged_start)"
+        columns["lambda1_second"] = dataclasses.replace(
+            known["lambda1"], description=f"lambda1 {start}", label="λ₁, 2nd start"
+        )
+        columns["motion_second"] = dataclasses.replace(
+            known["motion"], description=f"motion {start}", label="motion, 2nd start"
+        )
+        columns["start_sensitive"] = Column("-", "whether motion_second differs from motion")
     return columns
 
 
@@ -130,6 +161,7 @@ def chaos_map(
     keep: int = 250,
     solver: Solver = SWEEP_SOLVER,
     settle: float | None = SETTLE,
+    second_start: float | None = None,
     name: str | None = None,
 ) -> Sweep:
     """The grid ``x_values x y_values`` as a sweep (data; :func:`analysis.engine.sweeps.run` runs it).
@@ -147,6 +179,11 @@ def chaos_map(
     settle
         Take a stable periodic orbit the transient settles on to this relative distance instead
         of integrating the rest (None: integrate every period; see :mod:`analysis.engine.settle`).
+    second_start
+        Measure every point a second time from rest displaced by this norm
+        (:func:`analysis.engine.integrate.nudged_start`) and flag the points whose motion label
+        differs (``start_sensitive``): coexisting attractors, or a long chaotic transient. It
+        doubles the cost; None (the default) runs each point once.
     name
         The sweep's name (default ``chaos_map_<x>_<y>``).
 
@@ -162,6 +199,13 @@ def chaos_map(
     if not 2 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 2..periods ({periods})")
     check_window(model, model.params(base), periods, keep, settle)
+    if second_start is not None:
+        try:
+            nudged_start(model, second_start)
+        except ValueError:
+            raise ValueError(
+                f"second_start={second_start!r} must be a positive finite displacement of the start, or None"
+            ) from None
     protocol = {
         "periods": int(periods),
         "keep": int(keep),
@@ -169,6 +213,7 @@ def chaos_map(
         "max_period": MAX_PERIOD,
         "settle": check_settle(settle),
         "lambda1_align": ALIGN_PERIODS,
+        "second_start": None if second_start is None else float(second_start),
     }
     axes = {x: tuple(map(float, x_values)), y: tuple(map(float, y_values))}
     return Sweep(name or f"chaos_map_{x}_{y}", model, model.params(base), axes, chaos_map_point, protocol)
@@ -201,7 +246,7 @@ def chaos_map_figure(
     model : Model
         The model (for units).
     table : pandas.DataFrame
-        The map's table.
+        The map's table (its ``start_sensitive`` points, if any, are circled).
     stem : pathlib.Path
         Where to save (``.png`` and ``.pdf``).
     x, y : str
@@ -243,10 +288,15 @@ def chaos_map_figure(
     failed = table[table["status"] != "ok"]
     if len(failed):
         ax.plot(failed[x] * sx, failed[y] * sy, "x", color="k", ms=3, label="failed point")
+    flagged = table[table["start_sensitive"].fillna(False).astype(bool)] if "start_sensitive" in table else table[:0]
+    if len(flagged):
+        ax.plot(
+            flagged[x] * sx, flagged[y] * sy, "o", mfc="none", mec="k", ms=7, label="label differs from a 2nd start"
+        )
     fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: > 0, blue: < 0; chaotic: > 3 standard errors)")
     _label_periods(ax, xs * sx, ys * sy, orbit)
     _draw_marks(ax, marks, sx, sy)
-    if marks or len(failed):
+    if marks or len(failed) or len(flagged):
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     ax.set_xlabel(label(x, "deg" if x_degrees else model.parameter(x).unit))
     ax.set_ylabel(label(y, "deg" if y_degrees else model.parameter(y).unit))
@@ -308,6 +358,7 @@ def chaos_map_study(
     keep: int = 250,
     solver: Solver = SWEEP_SOLVER,
     settle: float | None = SETTLE,
+    second_start: float | None = None,
     x_degrees: bool = False,
     y_degrees: bool = False,
     marks: Sequence[Mapping[str, Any]] = (),
@@ -328,7 +379,7 @@ def chaos_map_study(
         Output directory.
     x, x_values, y, y_values
         The two parameters and their values (in their own units).
-    periods, keep, solver, settle
+    periods, keep, solver, settle, second_start
         The protocol (see :func:`chaos_map`).
     x_degrees, y_degrees
         Draw that axis in degrees (for an angle).
@@ -345,27 +396,19 @@ def chaos_map_study(
     -------
     StudyResult
         Table ``chaos_map_<x>_<y>``: ``x``, ``y``, lambda1, lambda1_stderr, orbit_period (0:
-        none), motion, max_abs_<coordinate> for every coordinate, settled_at, status, message.
+        none), motion, max_abs_<coordinate> for every coordinate, settled_at (with
+        ``second_start``: lambda1_second, motion_second, start_sensitive), status, message.
     """
-    sweep = chaos_map(
-        model, params, x, x_values, y, y_values, periods=periods, keep=keep, solver=solver, settle=settle, name=name
-    )
+    protocol: dict[str, Any] = {"periods": periods, "keep": keep, "solver": solver, "settle": settle}
+    sweep = chaos_map(model, params, x, x_values, y, y_values, **protocol, second_start=second_start, name=name)
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     grid = [{x: xv, y: yv} for xv in x_values for yv in y_values]
     short = short_protocol(model, sweep.base, grid, periods=periods, keep=keep)
     if short:
         writer.warn(short)  # before the map, which may take hours
     table = writer.run(sweep, executor=executor, progress=progress)
-    measured = [
-        "lambda1",
-        "lambda1_stderr",
-        "orbit_period",
-        "motion",
-        *(f"max_abs_{c}" for c in model.coordinates),
-        SETTLED_AT,
-    ]
-    table = with_columns(table, [x, y, *measured])  # a sweep whose every point failed has only its rows
-    writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x))
+    table = with_columns(table, [x, y, *_measured(model, second_start)])  # every point failed: only its rows
+    writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x, second_start))
     path = writer.out / (figure_stem or sweep.name)
     writer.figure(
         chaos_map_figure(
@@ -373,7 +416,17 @@ def chaos_map_study(
         )
     )
     counts = table["motion"].value_counts().to_dict() if "motion" in table else {}
-    return writer.result(table=table, motion_counts=counts)
+    if second_start is None:
+        return writer.result(table=table, motion_counts=counts)
+    sensitive = int(table["start_sensitive"].fillna(False).astype(bool).sum())
+    return writer.result(table=table, motion_counts=counts, start_sensitive=sensitive)
+
+
+def _measured(model: Model, second_start: float | None) -> list[str]:
+    """The measured columns of the map's table, in order."""
+    coordinates = [f"max_abs_{c}" for c in model.coordinates]
+    second = list(SECOND_START_COLUMNS) if second_start is not None else []
+    return ["lambda1", "lambda1_stderr", "orbit_period", "motion", *coordinates, SETTLED_AT, *second]
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
@@ -388,6 +441,16 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--periods", type=positive_int, default=1440, help="forcing periods per point (default 1440)")
     p.add_argument("--keep", type=positive_int, default=250, help="of which the last are measured (default 250)")
     settle_argument(p)
+    p.add_argument(
+        "--second-start",
+        type=positive_float,
+        default=None,
+        help=(
+            "measure every point again from rest displaced by this norm and flag the points whose motion label "
+            "differs (start_sensitive: coexisting attractors or a long chaotic transient); doubles the cost "
+            "(default: one start)"
+        ),
+    )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -412,6 +475,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         periods=args.periods,
         keep=args.keep,
         settle=args.settle or None,
+        second_start=args.second_start,
         x_degrees=args.x_degrees,
         y_degrees=args.y_degrees,
         executor=ctx.executor,

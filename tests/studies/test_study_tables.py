@@ -353,3 +353,37 @@ def test_a_frequency_response_step_without_settling_is_the_dwell_integrated(mode
     spread = second.samples.max(axis=0) - second.samples.min(axis=0)
     assert np.allclose(rows["strobe_spread"], spread[:n], rtol=1e-12, atol=0)
     assert carried["y"] == second.y.tolist() and carried["h"] == second.h
+
+
+def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_path, capsys):
+    """x'' + 0.05 x' + x^3 = F cos t (Ueda): at F = 12 a stable period-1 orbit, reached from rest,
+    coexists with a chaotic attractor, reached from rest displaced by 3; at F = 4 both starts end
+    on the period-1 orbit. A period-1 orbit's multipliers are a complex pair there, so its
+    lambda_1 = -c / 2 exactly (the exponents sum to -c)."""
+    from analysis.engine.integrate import nudged_start
+    from analysis.engine.settle import measure_window
+    from analysis.studies.bifurcation import SWEEP_SOLVER
+    from analysis.studies.chaos_map import MAX_PERIOD, chaos_map
+
+    out = tmp_path / "out"
+    arguments = ["chaos-map", "--model", "duffing", "--x", "F", "--x-start", "4", "--x-stop", "12", "--x-num", "2",
+                 "--y", "w", "--y-start", "1", "--y-stop", "1", "--y-num", "1", "--periods", "400", "--keep", "200",
+                 "--workers", "1", "--out", str(out), "-q"]  # fmt: skip
+    assert cli_main([*arguments, "--second-start", "3"]) == 0
+    table = pd.read_csv(out / "chaos_map_F_w.csv", comment="#").set_index("F")
+    assert table["motion"].tolist() == ["period-1", "period-1"]
+    assert table["start_sensitive"].tolist() == [False, True]
+    assert table.loc[12.0, "motion_second"] == "chaotic" and table.loc[12.0, "lambda1_second"] > 0.1
+    assert np.allclose(table["lambda1"], -0.025, atol=3 * table["lambda1_stderr"].max())
+    model = load_model("duffing")  # the second run is the protocol from the nudged start
+    p = model.params({"F": 12.0})
+    second = measure_window(model, p, SWEEP_SOLVER, periods=400, keep=200, y0=nudged_start(model, 3.0),
+                            max_per_period=16, settle=1e-6, max_period=MAX_PERIOD)  # fmt: skip
+    assert second.lambda1(model.forcing_period(p))[0] == pytest.approx(table.loc[12.0, "lambda1_second"], rel=1e-5)
+    assert json.loads((out / "chaos_map_F_w.json").read_text())["protocol"]["second_start"] == 3.0
+    assert (out / "chaos_map_F_w.png").exists()
+    with pytest.raises(SystemExit):  # argparse: a displacement must be positive
+        cli_main([*arguments, "--second-start", "0"])
+    assert "--second-start: 0 is not allowed: give a positive number" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=r"second_start=nan must be a positive finite displacement"):
+        chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=float("nan"))
