@@ -51,7 +51,15 @@ from .plotting import label, new_figure, save
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
 MAX_PERIOD = 32
 #: The columns a second start adds (:func:`chaos_map`'s ``second_start``).
-SECOND_START_COLUMNS = ("lambda1_second", "motion_second", "start_sensitive")
+SECOND_START_COLUMNS = (
+    "lambda1_second",
+    "lambda1_stderr_second",
+    "orbit_period_second",
+    "motion_second",
+    "start_sensitive",
+)
+#: A second start's lambda_1 differs from the first's when they are this many combined standard errors apart.
+SENSITIVE_ERRORS = 3.0
 
 
 def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[str, Any]) -> dict[str, Any]:
@@ -72,7 +80,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     dict
         One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>,
         settled_at (the period after which the window came from a settled orbit; 0: integrated);
-        with ``second_start``, also lambda1_second, motion_second and start_sensitive.
+        with ``second_start``, also :data:`SECOND_START_COLUMNS` (:func:`start_sensitive`).
     """
     measured = _measure(model, params, protocol, None)
     window = measured.pop("window")
@@ -82,10 +90,35 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
         result[f"max_abs_{name}"] = [float(window.maxabs[i])]
     if protocol.get("second_start") is not None:
         second = _measure(model, params, protocol, nudged_start(model, float(protocol["second_start"])))
-        result["lambda1_second"] = [second["lambda1"]]
-        result["motion_second"] = [second["motion"]]
-        result["start_sensitive"] = [second["motion"] != measured["motion"]]
+        for name in ("lambda1", "lambda1_stderr", "orbit_period", "motion"):
+            result[f"{name}_second"] = [second[name]]
+        result["start_sensitive"] = [start_sensitive(measured, second)]
     return result
+
+
+def start_sensitive(first: Mapping[str, Any], second: Mapping[str, Any]) -> bool:
+    """Whether two runs of one point ended on different attractors, as far as their windows tell.
+
+    They did when their periods differ (0 for none: a periodic orbit against a quasi-periodic or
+    chaotic motion counts), or when their lambda_1 are more than :data:`SENSITIVE_ERRORS` combined
+    standard errors apart. Two chaotic labels that differ only in passing the 3-standard-error test
+    are not flagged: the error itself is noisy, and near the threshold a label flips between runs
+    on the same attractor.
+
+    Parameters
+    ----------
+    first, second : mapping
+        Each run's ``orbit_period``, ``lambda1`` and ``lambda1_stderr``.
+
+    Returns
+    -------
+    bool
+        True when they differ.
+    """
+    if int(first["orbit_period"]) != int(second["orbit_period"]):
+        return True
+    apart = abs(float(first["lambda1"]) - float(second["lambda1"]))
+    return bool(apart > SENSITIVE_ERRORS * math.hypot(float(first["lambda1_stderr"]), float(second["lambda1_stderr"])))
 
 
 def _measure(model: Model, params: dict[str, float], protocol: Mapping[str, Any], y0: Any) -> dict[str, Any]:
@@ -124,7 +157,7 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
     x : str
         One of its two parameters.
     second_start : float, optional
-        The second start's displacement, if the map has one (its three columns).
+        The second start's displacement, if the map has one (its five columns).
 
     Returns
     -------
@@ -145,7 +178,15 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
         columns["motion_second"] = dataclasses.replace(
             known["motion"], description=f"motion {start}", label="motion, 2nd start"
         )
-        columns["start_sensitive"] = Column("-", "whether motion_second differs from motion")
+        columns["lambda1_stderr_second"] = dataclasses.replace(
+            known["lambda1_stderr"], description="standard error of lambda1_second", label="λ₁ std. error, 2nd start"
+        )
+        columns["orbit_period_second"] = Column("1", f"orbit_period {start} (0: none)", label="period, 2nd start")
+        columns["start_sensitive"] = Column(
+            "-",
+            "whether the second start ends elsewhere: another orbit_period, or lambda1 more than "
+            f"{SENSITIVE_ERRORS:g} combined standard errors from lambda1_second",
+        )
     return columns
 
 
@@ -181,9 +222,9 @@ def chaos_map(
         of integrating the rest (None: integrate every period; see :mod:`analysis.engine.settle`).
     second_start
         Measure every point a second time from rest displaced by this norm
-        (:func:`analysis.engine.integrate.nudged_start`) and flag the points whose motion label
-        differs (``start_sensitive``): coexisting attractors, or a long chaotic transient. It
-        doubles the cost; None (the default) runs each point once.
+        (:func:`analysis.engine.integrate.nudged_start`) and flag the points where it ends
+        elsewhere (``start_sensitive``, :func:`start_sensitive`): coexisting attractors, or a
+        long chaotic transient. It doubles the cost; None (the default) runs each point once.
     name
         The sweep's name (default ``chaos_map_<x>_<y>``).
 
@@ -290,9 +331,7 @@ def chaos_map_figure(
         ax.plot(failed[x] * sx, failed[y] * sy, "x", color="k", ms=3, label="failed point")
     flagged = table[table["start_sensitive"].fillna(False).astype(bool)] if "start_sensitive" in table else table[:0]
     if len(flagged):
-        ax.plot(
-            flagged[x] * sx, flagged[y] * sy, "o", mfc="none", mec="k", ms=7, label="label differs from a 2nd start"
-        )
+        ax.plot(flagged[x] * sx, flagged[y] * sy, "o", mfc="none", mec="k", ms=7, label="a 2nd start ends elsewhere")
     fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: > 0, blue: < 0; chaotic: > 3 standard errors)")
     _label_periods(ax, xs * sx, ys * sy, orbit)
     _draw_marks(ax, marks, sx, sy)
@@ -397,7 +436,7 @@ def chaos_map_study(
     StudyResult
         Table ``chaos_map_<x>_<y>``: ``x``, ``y``, lambda1, lambda1_stderr, orbit_period (0:
         none), motion, max_abs_<coordinate> for every coordinate, settled_at (with
-        ``second_start``: lambda1_second, motion_second, start_sensitive), status, message.
+        ``second_start``: :data:`SECOND_START_COLUMNS`), status, message.
     """
     protocol: dict[str, Any] = {"periods": periods, "keep": keep, "solver": solver, "settle": settle}
     sweep = chaos_map(model, params, x, x_values, y, y_values, **protocol, second_start=second_start, name=name)
@@ -446,9 +485,9 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         type=positive_float,
         default=None,
         help=(
-            "measure every point again from rest displaced by this norm and flag the points whose motion label "
-            "differs (start_sensitive: coexisting attractors or a long chaotic transient); doubles the cost "
-            "(default: one start)"
+            "measure every point again from rest displaced by this norm and flag the points where it ends "
+            "elsewhere (start_sensitive: another period, or lambda_1 3 combined standard errors apart); doubles "
+            "the cost (default: one start)"
         ),
     )
 

@@ -374,6 +374,8 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     assert table["motion"].tolist() == ["period-1", "period-1"]
     assert table["start_sensitive"].tolist() == [False, True]
     assert table.loc[12.0, "motion_second"] == "chaotic" and table.loc[12.0, "lambda1_second"] > 0.1
+    assert table["orbit_period_second"].tolist() == [1, 0] and table["lambda1_stderr_second"].notna().all()
+    assert np.allclose(table["lambda1_second"].loc[4.0], -0.025, atol=3 * table["lambda1_stderr_second"].loc[4.0])
     assert np.allclose(table["lambda1"], -0.025, atol=3 * table["lambda1_stderr"].max())
     model = load_model("duffing")  # the second run is the protocol from the nudged start
     p = model.params({"F": 12.0})
@@ -387,3 +389,17 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     assert "--second-start: 0 is not allowed: give a positive number" in capsys.readouterr().err
     with pytest.raises(ValueError, match=r"second_start=nan must be a positive finite displacement"):
         chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=float("nan"))
+
+
+def test_a_second_start_is_flagged_for_another_period_or_a_lambda1_apart_not_for_a_label_at_the_threshold():
+    from analysis.studies.chaos_map import start_sensitive
+
+    def run(period, lam, stderr):
+        return {"orbit_period": period, "lambda1": lam, "lambda1_stderr": stderr}
+
+    assert start_sensitive(run(1, -0.02, 0.001), run(9, -0.02, 0.001))  # two periodic orbits
+    assert start_sensitive(run(1, -0.02, 0.001), run(0, -0.02, 0.05))  # an orbit against no period
+    assert start_sensitive(run(0, 0.32, 0.037), run(0, 0.0, 0.029))  # 0.32 apart: 6.9 combined errors
+    # chaotic (0.166 > 3 x 0.031) against not (0.095 < 3 x 0.04): 1.4 combined errors, one attractor
+    assert not start_sensitive(run(0, 0.166, 0.031), run(0, 0.095, 0.04))
+    assert not start_sensitive(run(0, 0.2, float("nan")), run(0, 0.0, 0.01))  # no error: no verdict
