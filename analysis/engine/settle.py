@@ -57,8 +57,8 @@ CANDIDATE = 1e-3
 #: state, and its stretch while it turns into the flow is not a growth rate. On the half-car the
 #: first period alone stretches it by about 2.8 nats (+0.04 1/s over the paper's 250-period
 #: window, enough to call periodic orbits chaotic); leaving out one period still left lambda_1
-#: high by 0.004 to 0.018 1/s at chaotic points against 40 000-period runs, and ten remove most
-#: of that (docs/methods.md).
+#: 0.005 to 0.014 1/s high at five of six chaotic alphas of Fig. 5 against 40 000-period runs
+#: (0.004 low at the sixth), and ten remove most of that (docs/methods.md).
 ALIGN_PERIODS = 10
 #: The orbit and its Jacobians are integrated at this factor of the run's tolerances: the window
 #: applies the same Jacobians hundreds of times, so their error adds up coherently where the
@@ -147,15 +147,17 @@ class Window:
         period : float
             The forcing period [s].
         n_blocks : int
-            Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`); fewer,
-            two periods each, in a window too short for them (under 29 periods for 10 blocks).
+            Blocks of the standard error (:func:`analysis.engine.lyapunov.batch_stderr`).
         align : int
             The periods left out at the window's start (default :data:`ALIGN_PERIODS`).
 
         Returns
         -------
         tuple of float
-            ``(lambda1, stderr)``; the error is NaN for a window of under 5 periods.
+            ``(lambda1, stderr)``. The error is NaN (and the label unresolved) when the window
+            after its alignment has fewer than two re-normalisations a block: under 29 periods
+            at the defaults. Fewer blocks would each hold fewer periods of anti-correlated
+            stretches and few degrees of freedom, and a 3-error test on them calls noise chaotic.
 
         Raises
         ------
@@ -168,7 +170,7 @@ class Window:
         align = min(alignment_periods(keep, align), len(self.history))
         rows = self.history[align - 1 :] if align else self.history
         aligned = float(self.history[align - 1, 1]) if align else 0.0
-        stderr = batch_stderr(rows[:, 0], rows[:, 1:], max(2, min(n_blocks, len(rows) // 2)))[0]
+        stderr = batch_stderr(rows[:, 0], rows[:, 1:], n_blocks)[0]
         return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
 
 
@@ -190,10 +192,10 @@ def alignment_periods(keep: int, align: int = ALIGN_PERIODS) -> int:
     Raises
     ------
     ValueError
-        For a negative ``align``.
+        For an ``align`` that is not a whole number of periods >= 0.
     """
-    if align < 0:
-        raise ValueError(f"align={align} must be a number of periods >= 0")
+    if isinstance(align, bool) or not isinstance(align, numbers.Integral) or align < 0:
+        raise ValueError(f"align={align!r} must be a whole number of periods >= 0")
     return min(int(align), keep // 2)
 
 

@@ -177,7 +177,7 @@ def bifurcation(
         "periods": int(periods),
         "keep": int(keep),
         "lyapunov": bool(lyapunov),
-        "lambda1_align": ALIGN_PERIODS,
+        "lambda1_align": ALIGN_PERIODS if lyapunov else None,
         "solver": solver.as_dict(),
         "y0": None,
         "settle": check_settle(settle),

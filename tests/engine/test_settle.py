@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -52,39 +51,51 @@ def test_lambda1_leaves_out_the_tangent_vectors_alignment():
     """docs/examples/oscillator.py: one degree of freedom whose Floquet multipliers on its periodic
     orbit are a complex pair, so lambda_1 = lambda_2 = -c / (2 m) = -1 1/s exactly. Its natural
     frequency is 20 rad/s: the window's start vector, a unit displacement, stretches about 20-fold
-    into its first velocity, which the estimate over the whole window took for growth (-0.60
-    over 20 periods). The 20-period window leaves out its first 10 and still has a standard error
-    (from fewer, 2-period blocks)."""
+    into its first velocity, which the estimate over the whole 40-period window takes for growth
+    (-0.79). Leaving out 1 to 20 periods, on the integrated and on the orbit's path, the re-
+    normalisation ending the last period left out is at its end (the integrator's first step end
+    after it), and lambda_1 is -1 to the window's oscillation. The standard error needs 10 blocks
+    of two re-normalisations after the alignment: none for a window of 28 periods, one for 29."""
     model = load_model(Path(__file__).resolve().parents[2] / "docs" / "examples" / "oscillator.py")
     p = model.params(c=2.0)
     period = model.forcing_period(p)
     for settle in (None, SETTLE):
-        short = measure_window(model, p, SWEEP_SOLVER, periods=200, keep=20, settle=settle)
-        lam, stderr = short.lambda1(period)
-        assert lam == pytest.approx(-1.0, abs=0.08) and np.isfinite(stderr), settle
+        window = measure_window(model, p, SWEEP_SOLVER, periods=200, keep=40, settle=settle)
+        assert window.lambda1(period, align=0)[0] > -0.85, settle
+        for align in (1, 5, 10, 20):
+            assert window.lambda1(period, align=align)[0] == pytest.approx(-1.0, abs=0.06), (settle, align)
+            end = window.history[align - 1, 0] / period - (160 + align)
+            assert 0 <= end < 0.1, (settle, align)
         long = measure_window(model, p, SWEEP_SOLVER, periods=2200, keep=2000, settle=settle)
         assert long.lambda1(period)[0] == pytest.approx(-1.0, abs=2e-3), settle
+        errors = [measure_window(model, p, SWEEP_SOLVER, periods=200, keep=k, settle=settle).lambda1(period)[1]
+                  for k in (28, 29)]  # fmt: skip
+        assert np.isnan(errors[0]) and np.isfinite(errors[1]), settle
 
 
-def test_lambda1_leaves_out_the_periods_asked_for_and_the_sweeps_record_them(models):
-    """The accounting: lambda_1 is the stretch after the first ``align`` periods over the rest of
-    the window (0: the whole window's), ``align`` capped at half the window; the sweeps put it in
-    their protocol, so a sweep stored under another alignment is not resumed."""
+def test_the_sweeps_take_lambda1_s_alignment_from_their_protocol(models):
+    """A sweep point's lambda_1 leaves out the periods its protocol names (recorded, so that a sweep
+    stored under another alignment is not resumed); a sweep without lambda_1 records none."""
     model = models["duffing"]
     p = model.params(LINEAR)
     T = model.forcing_period(p)
-    window = _window(model, p, None, periods=60, keep=40)
-    history = window.history
-    assert window.lambda1(T, align=0)[0] == pytest.approx(window.log_r / (40 * T), rel=1e-12)
-    assert window.lambda1(T, align=7)[0] == pytest.approx((window.log_r - history[6, 1]) / (33 * T), rel=1e-12)
-    assert window.lambda1(T, align=35)[0] == window.lambda1(T, align=20)[0]
-    with pytest.raises(ValueError, match="align=-1"):
-        window.lambda1(T, align=-1)
-    sweeps = [bifurcation(model, None, "c", [0.4], periods=60, keep=40), chaos_map(model, None, "c", [0.4], "w", [0.8])]
+    window = _window(model, p, SETTLE, periods=60, keep=40)
+    sweeps = [
+        bifurcation(model, LINEAR, "c", [0.4], periods=60, keep=40),
+        chaos_map(model, LINEAR, "c", [0.4], "w", [0.8], periods=60, keep=40),
+    ]
     for sweep in sweeps:
         assert sweep.protocol["lambda1_align"] == ALIGN_PERIODS
-        other = dataclasses.replace(sweep, protocol={**sweep.protocol, "lambda1_align": 1})
-        assert other.key() != sweep.key()
+        seen = []
+        for align in (1, ALIGN_PERIODS):
+            point = sweep.task(model, p, {**sweep.protocol, "lambda1_align": align})
+            seen.append(float(np.asarray(point["lambda1"])[0]))
+            assert seen[-1] == pytest.approx(window.lambda1(T, align=align)[0], rel=1e-9), (sweep.name, align)
+        assert seen[0] != seen[1]
+    assert bifurcation(model, LINEAR, "c", [0.4], periods=60, keep=40, lyapunov=False).protocol["lambda1_align"] is None
+    for bad in (-1, 2.5, True, float("nan")):
+        with pytest.raises(ValueError, match=r"align=.* must be a whole number of periods >= 0"):
+            window.lambda1(T, align=bad)
 
 
 @pytest.mark.slow
