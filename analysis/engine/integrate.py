@@ -639,12 +639,31 @@ def initial_state(model: Model, y0: Any) -> np.ndarray:
     return np.zeros(model.n_state) if y0 is None else model.state(y0, "y0")
 
 
+def random_direction(n: int, seed: int) -> np.ndarray:
+    """A unit vector of ``n`` components, normally distributed from a generator seeded with ``seed``.
+
+    Parameters
+    ----------
+    n : int
+        Its components.
+    seed : int
+        The generator's seed: the same seed, the same vector.
+
+    Returns
+    -------
+    numpy.ndarray
+        The vector, shape ``(n,)``, of Euclidean norm 1.
+    """
+    direction = np.random.default_rng(seed).normal(size=n)
+    return direction / np.linalg.norm(direction)
+
+
 def nudged_start(model: Model, size: float) -> np.ndarray:
     """Rest displaced by ``size`` along one fixed direction: a second start for the same point.
 
-    The direction is a unit vector in state space drawn once from a seeded generator, so every
-    point of a sweep, and every run of it, gets the same one; its components are in the states'
-    own units (metres beside metres per second), as the zero state's are.
+    The direction is :func:`random_direction` with seed 0, so every point of a sweep, and every
+    run of it, gets the same one; its components are in the states' own units (metres beside
+    metres per second), as the zero state's are.
 
     Parameters
     ----------
@@ -663,10 +682,9 @@ def nudged_start(model: Model, size: float) -> np.ndarray:
     ValueError
         Naming ``size`` when it is not a positive finite number.
     """
-    if not (isinstance(size, numbers.Real) and math.isfinite(size) and size > 0):
+    if isinstance(size, bool) or not (isinstance(size, numbers.Real) and math.isfinite(size) and size > 0):
         raise ValueError(f"size={size!r} must be a positive finite displacement of the start")
-    direction = np.random.default_rng(0).standard_normal(model.n_state)
-    return float(size) * direction / np.linalg.norm(direction)
+    return float(size) * random_direction(model.n_state, 0)
 
 
 def simulate(

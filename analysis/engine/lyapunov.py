@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from .display import short_array, summary_html
-from .integrate import Tangent, initial_state, run_segment
+from .integrate import Tangent, initial_state, random_direction, run_segment
 from .model import Model
 from .solver import Solver
 from .tables import COUNT, ERROR, INTEGRATED, Column, annotate
@@ -462,9 +462,7 @@ def largest_exponent_two_trajectories(
         The mean of ``log(d/d0)`` per unit time, with its standard error.
     """
     w, period, y, t, h_ref = after_transient(model, params, y0, n_transient_periods, solver)
-    rng = np.random.default_rng(seed)
-    direction = rng.normal(size=model.n_state)
-    perturbed = y + d0 * direction / np.linalg.norm(direction)
+    perturbed = y + d0 * random_direction(model.n_state, seed)
     h_pert = h_ref
     interval = renormalise_every * period
     n_intervals = max(1, n_periods // renormalise_every)

@@ -64,6 +64,36 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
     return 0
 
 
+def same_orbit(a: np.ndarray, b: np.ndarray, period: int, rtol: float = 1e-3) -> bool:
+    """Whether two windows of strobe states on period-``period`` orbits are on the same orbit.
+
+    The last ``period`` states of each, those of ``b`` cyclically shifted (two runs may enter one
+    orbit at different points of its cycle), agree to :data:`APPROACH_BOUND` ``* rtol`` of each
+    column's largest ``|value|`` over both windows: the looser tolerance of a window that
+    :func:`period_of` found still approaching its orbit.
+
+    Parameters
+    ----------
+    a, b
+        Consecutive strobe states, one per row, each ending on a period-``period`` orbit.
+    period
+        The orbits' period in forcing periods (at least 1, at most either window's length).
+    rtol
+        :func:`period_of`'s tolerance.
+
+    Returns
+    -------
+    bool
+        True when some cyclic shift brings them together.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = np.maximum(np.maximum(np.abs(a).max(axis=0), np.abs(b).max(axis=0)), np.finfo(float).tiny)
+    a, b = a[-period:], b[-period:]
+    return any(
+        float(np.max(np.abs(a - np.roll(b, shift, axis=0)) / scale)) <= APPROACH_BOUND * rtol for shift in range(period)
+    )
+
+
 def _approaches(samples: np.ndarray, d: int, scale: np.ndarray, rtol: float) -> bool:
     """Whether the stride-d mismatch is small and shrinking to zero along the window (:func:`period_of`'s rule)."""
     mismatch = (np.abs(samples[d:] - samples[:-d]) / scale).max(axis=1)

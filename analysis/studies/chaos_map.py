@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -28,9 +29,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import nudged_start
+from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
-from ..engine.orbits import classify_motion, period_of
+from ..engine.orbits import classify_motion, period_of, same_orbit
 from ..engine.settle import ALIGN_PERIODS, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
@@ -50,14 +51,10 @@ from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
 MAX_PERIOD = 32
-#: The columns a second start adds (:func:`chaos_map`'s ``second_start``).
-SECOND_START_COLUMNS = (
-    "lambda1_second",
-    "lambda1_stderr_second",
-    "orbit_period_second",
-    "motion_second",
-    "start_sensitive",
-)
+#: What a second start measures again (:func:`chaos_map`'s ``second_start``), each as ``<name>_second``.
+SECOND_RUN = ("lambda1", "lambda1_stderr", "orbit_period", "motion")
+#: The columns a second start adds.
+SECOND_START_COLUMNS = (*(f"{name}_second" for name in SECOND_RUN), "start_sensitive", "message_second")
 #: A second start's lambda_1 differs from the first's when they are this many combined standard errors apart.
 SENSITIVE_ERRORS = 3.0
 
@@ -89,33 +86,52 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     for i, name in enumerate(model.coordinates):
         result[f"max_abs_{name}"] = [float(window.maxabs[i])]
     if protocol.get("second_start") is not None:
-        second = _measure(model, params, protocol, nudged_start(model, float(protocol["second_start"])))
-        for name in ("lambda1", "lambda1_stderr", "orbit_period", "motion"):
-            result[f"{name}_second"] = [second[name]]
-        result["start_sensitive"] = [start_sensitive(measured, second)]
+        result.update(_second_start(model, params, protocol, measured, window))
     return result
+
+
+def _second_start(
+    model: Model, params: dict[str, float], protocol: Mapping[str, Any], first: Mapping[str, Any], window: Any
+) -> dict[str, list]:
+    """The second start's columns: its run, and whether it ended elsewhere (a failed run does)."""
+    try:
+        second = _measure(model, params, protocol, nudged_start(model, float(protocol["second_start"])))
+    except IntegrationError as error:  # the first run's results stand; the failure is said
+        failed = {"lambda1": math.nan, "lambda1_stderr": math.nan, "orbit_period": 0, "motion": "failed"}
+        columns = {f"{name}_second": [failed[name]] for name in SECOND_RUN}
+        return {**columns, "start_sensitive": [True], "message_second": [f"{type(error).__name__}: {error}"]}
+    samples = second.pop("window").samples
+    columns = {f"{name}_second": [second[name]] for name in SECOND_RUN}
+    sensitive = start_sensitive({**first, "samples": window.samples}, {**second, "samples": samples})
+    return {**columns, "start_sensitive": [sensitive], "message_second": [""]}
 
 
 def start_sensitive(first: Mapping[str, Any], second: Mapping[str, Any]) -> bool:
     """Whether two runs of one point ended on different attractors, as far as their windows tell.
 
     They did when their periods differ (0 for none: a periodic orbit against a quasi-periodic or
-    chaotic motion counts), or when their lambda_1 are more than :data:`SENSITIVE_ERRORS` combined
-    standard errors apart. Two chaotic labels that differ only in passing the 3-standard-error test
-    are not flagged: the error itself is noisy, and near the threshold a label flips between runs
-    on the same attractor.
+    chaotic motion counts), when they are periodic with one period on two orbits
+    (:func:`analysis.engine.orbits.same_orbit` is False: coexisting orbits of one period, as on
+    the two branches of a hysteresis), or when their lambda_1 are more than
+    :data:`SENSITIVE_ERRORS` combined standard errors apart. Two chaotic labels that differ
+    only in passing the 3-standard-error test are not flagged: the error itself is noisy, and
+    near the threshold a label flips between runs on the same attractor.
 
     Parameters
     ----------
     first, second : mapping
-        Each run's ``orbit_period``, ``lambda1`` and ``lambda1_stderr``.
+        Each run's ``orbit_period``, ``lambda1``, ``lambda1_stderr`` and ``samples`` (its
+        window's strobe states).
 
     Returns
     -------
     bool
         True when they differ.
     """
-    if int(first["orbit_period"]) != int(second["orbit_period"]):
+    period = int(first["orbit_period"])
+    if period != int(second["orbit_period"]):
+        return True
+    if period > 0 and not same_orbit(first["samples"], second["samples"], period):
         return True
     apart = abs(float(first["lambda1"]) - float(second["lambda1"]))
     return bool(apart > SENSITIVE_ERRORS * math.hypot(float(first["lambda1_stderr"]), float(second["lambda1_stderr"])))
@@ -157,7 +173,7 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
     x : str
         One of its two parameters.
     second_start : float, optional
-        The second start's displacement, if the map has one (its five columns).
+        The second start's displacement, if the map has one (:data:`SECOND_START_COLUMNS`).
 
     Returns
     -------
@@ -181,12 +197,15 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
         columns["lambda1_stderr_second"] = dataclasses.replace(
             known["lambda1_stderr"], description="standard error of lambda1_second", label="λ₁ std. error, 2nd start"
         )
-        columns["orbit_period_second"] = Column("1", f"orbit_period {start} (0: none)", label="period, 2nd start")
+        columns["orbit_period_second"] = Column(
+            "1", f"orbit_period {start} (0: none, or its run failed)", label="period, 2nd start"
+        )
         columns["start_sensitive"] = Column(
             "-",
-            "whether the second start ends elsewhere: another orbit_period, or lambda1 more than "
-            f"{SENSITIVE_ERRORS:g} combined standard errors from lambda1_second",
+            "whether the second start ends elsewhere: another orbit_period, another orbit of the same period, "
+            f"lambda1 more than {SENSITIVE_ERRORS:g} combined standard errors from lambda1_second, or a failed run",
         )
+        columns["message_second"] = Column("-", "why the second start's run failed (empty: it did not)")
     return columns
 
 
@@ -240,13 +259,6 @@ def chaos_map(
     if not 2 <= keep <= periods:
         raise ValueError(f"keep={keep} must be in 2..periods ({periods})")
     check_window(model, model.params(base), periods, keep, settle)
-    if second_start is not None:
-        try:
-            nudged_start(model, second_start)
-        except ValueError:
-            raise ValueError(
-                f"second_start={second_start!r} must be a positive finite displacement of the start, or None"
-            ) from None
     protocol = {
         "periods": int(periods),
         "keep": int(keep),
@@ -254,10 +266,36 @@ def chaos_map(
         "max_period": MAX_PERIOD,
         "settle": check_settle(settle),
         "lambda1_align": ALIGN_PERIODS,
-        "second_start": None if second_start is None else float(second_start),
+        "second_start": check_second_start(second_start),
     }
     axes = {x: tuple(map(float, x_values)), y: tuple(map(float, y_values))}
     return Sweep(name or f"chaos_map_{x}_{y}", model, model.params(base), axes, chaos_map_point, protocol)
+
+
+def check_second_start(second_start: float | None) -> float | None:
+    """``second_start`` as a float, or None; a ValueError naming it when it is not a positive finite number.
+
+    Parameters
+    ----------
+    second_start : float or None
+        The second start's displacement (:func:`chaos_map`).
+
+    Returns
+    -------
+    float or None
+        The displacement.
+
+    Raises
+    ------
+    ValueError
+        Naming ``second_start`` and what is allowed.
+    """
+    if second_start is None:
+        return None
+    number = isinstance(second_start, numbers.Real) and not isinstance(second_start, bool)
+    if not (number and math.isfinite(second_start) and second_start > 0):
+        raise ValueError(f"second_start={second_start!r} must be a positive finite displacement of the start, or None")
+    return float(second_start)
 
 
 def _edges(values: np.ndarray) -> np.ndarray:

@@ -357,8 +357,8 @@ def test_a_frequency_response_step_without_settling_is_the_dwell_integrated(mode
 
 def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_path, capsys):
     """x'' + 0.05 x' + x^3 = F cos t (Ueda): at F = 12 a stable period-1 orbit, reached from rest,
-    coexists with a chaotic attractor, reached from rest displaced by 3; at F = 4 both starts end
-    on the period-1 orbit. A period-1 orbit's multipliers are a complex pair there, so its
+    coexists with a chaotic attractor, reached from rest displaced by 3; at F = 2 both starts end
+    on one period-1 orbit. A period-1 orbit's multipliers are a complex pair there, so its
     lambda_1 = -c / 2 exactly (the exponents sum to -c)."""
     from analysis.engine.integrate import nudged_start
     from analysis.engine.settle import measure_window
@@ -366,7 +366,7 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     from analysis.studies.chaos_map import MAX_PERIOD, chaos_map
 
     out = tmp_path / "out"
-    arguments = ["chaos-map", "--model", "duffing", "--x", "F", "--x-start", "4", "--x-stop", "12", "--x-num", "2",
+    arguments = ["chaos-map", "--model", "duffing", "--x", "F", "--x-start", "2", "--x-stop", "12", "--x-num", "2",
                  "--y", "w", "--y-start", "1", "--y-stop", "1", "--y-num", "1", "--periods", "400", "--keep", "200",
                  "--workers", "1", "--out", str(out), "-q"]  # fmt: skip
     assert cli_main([*arguments, "--second-start", "3"]) == 0
@@ -375,7 +375,7 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     assert table["start_sensitive"].tolist() == [False, True]
     assert table.loc[12.0, "motion_second"] == "chaotic" and table.loc[12.0, "lambda1_second"] > 0.1
     assert table["orbit_period_second"].tolist() == [1, 0] and table["lambda1_stderr_second"].notna().all()
-    assert np.allclose(table["lambda1_second"].loc[4.0], -0.025, atol=3 * table["lambda1_stderr_second"].loc[4.0])
+    assert np.allclose(table["lambda1_second"].loc[2.0], -0.025, atol=3 * table["lambda1_stderr_second"].loc[2.0])
     assert np.allclose(table["lambda1"], -0.025, atol=3 * table["lambda1_stderr"].max())
     model = load_model("duffing")  # the second run is the protocol from the nudged start
     p = model.params({"F": 12.0})
@@ -391,11 +391,14 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
         chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=float("nan"))
 
 
-def test_a_second_start_is_flagged_for_another_period_or_a_lambda1_apart_not_for_a_label_at_the_threshold():
+def test_a_second_start_is_flagged_for_another_period_or_orbit_or_lambda1_not_for_a_label_at_the_threshold():
     from analysis.studies.chaos_map import start_sensitive
 
-    def run(period, lam, stderr):
-        return {"orbit_period": period, "lambda1": lam, "lambda1_stderr": stderr}
+    orbit = np.array([[0.3, -1.0], [0.1, 0.5], [-0.2, 0.4]])  # a period-3 orbit's strobe states
+
+    def run(period, lam, stderr, samples=None):
+        samples = np.tile(orbit, (4, 1)) if samples is None else samples
+        return {"orbit_period": period, "lambda1": lam, "lambda1_stderr": stderr, "samples": samples}
 
     assert start_sensitive(run(1, -0.02, 0.001), run(9, -0.02, 0.001))  # two periodic orbits
     assert start_sensitive(run(1, -0.02, 0.001), run(0, -0.02, 0.05))  # an orbit against no period
@@ -403,3 +406,55 @@ def test_a_second_start_is_flagged_for_another_period_or_a_lambda1_apart_not_for
     # chaotic (0.166 > 3 x 0.031) against not (0.095 < 3 x 0.04): 1.4 combined errors, one attractor
     assert not start_sensitive(run(0, 0.166, 0.031), run(0, 0.095, 0.04))
     assert not start_sensitive(run(0, 0.2, float("nan")), run(0, 0.0, 0.01))  # no error: no verdict
+    entered_later = np.roll(np.tile(orbit, (4, 1)), 1, axis=0)  # the same orbit, another phase of its cycle
+    assert not start_sensitive(run(3, -0.05, 0.001), run(3, -0.05, 0.001, entered_later))
+    assert start_sensitive(run(3, -0.05, 0.001), run(3, -0.05, 0.001, np.tile(2 * orbit, (4, 1))))  # another
+
+
+def test_a_second_start_tells_the_two_period_1_orbits_of_a_hardening_duffing_oscillator_apart(models):
+    """x'' + 0.1 x' + x + x^3 = 0.3 cos(1.4 t): above its linear resonance a small orbit (reached
+    from rest) and a large one (from rest displaced by 2) coexist, both of period 1 with complex
+    multipliers, so lambda_1 = -c/2 = -0.05 on each: only the orbits tell them apart."""
+    from analysis.studies.chaos_map import chaos_map, chaos_map_point
+
+    model = models["duffing"]
+    base = {"m": 1.0, "c": 0.1, "k1": 1.0, "k3": 1.0, "F": 0.3, "w": 1.4}
+    sweep = chaos_map(model, base, "F", [0.3], "w", [1.4], periods=400, keep=200, second_start=2.0)
+    point = chaos_map_point(model, model.params(base), sweep.protocol)
+    assert point["orbit_period"] == point["orbit_period_second"] == [1]
+    assert np.allclose([point["lambda1"][0], point["lambda1_second"][0]], -0.05, atol=1e-3)
+    assert point["start_sensitive"] == [True] and point["message_second"] == [""]
+
+
+def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
+    from analysis.studies.chaos_map import chaos_map, chaos_map_point
+
+    model = models["duffing"]
+    sweep = chaos_map(model, None, "F", [4.0], "w", [1.0], periods=400, keep=200, second_start=1e200)
+    point = chaos_map_point(model, model.params({"F": 4.0}), sweep.protocol)
+    assert point["motion"] == ["period-1"] and np.isfinite(point["lambda1"][0])  # the run from rest
+    assert point["motion_second"] == ["failed"] and np.isnan(point["lambda1_second"][0])
+    assert point["start_sensitive"] == [True] and point["message_second"][0].startswith("IntegrationError")
+    for bad in (True, float("inf"), -1.0, "3"):
+        with pytest.raises(ValueError, match=r"second_start=.* must be a positive finite displacement"):
+            chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
+
+
+def test_a_second_start_flags_the_mirror_image_of_an_asymmetric_orbit(models):
+    """x'' + 0.05 x' + x^3 = 4 cos t is unchanged by x -> -x, t -> t + T/2, so the mirror image of
+    an asymmetric period-1 orbit is another attractor with its period and lambda_1: the run from
+    rest displaced by 3 ends on it, half a period out of step and negated."""
+    from analysis.engine.integrate import nudged_start, simulate
+    from analysis.studies.chaos_map import chaos_map, chaos_map_point
+
+    model = models["duffing"]
+    p = model.params({"F": 4.0})
+    T = model.forcing_period(p)
+    sweep = chaos_map(model, None, "F", [4.0], "w", [1.0], periods=400, keep=200, second_start=3.0)
+    point = chaos_map_point(model, p, sweep.protocol)
+    assert point["orbit_period"] == point["orbit_period_second"] == [1] and point["start_sensitive"] == [True]
+    assert point["lambda1_second"][0] == pytest.approx(point["lambda1"][0], abs=3 * point["lambda1_stderr"][0])
+    first = np.asarray(simulate(model, p, 400 * T, sample_dt=T / 2).y)
+    second = np.asarray(simulate(model, p, 400 * T, y0=nudged_start(model, 3.0), sample_dt=T / 2).y)
+    np.testing.assert_allclose(second[-1], -first[-2], atol=1e-4)  # y2(kT) = -y1(kT - T/2)
+    assert np.abs(second[-1] - first[-1]).max() > 0.5  # and not the first orbit
