@@ -32,7 +32,7 @@ import pandas as pd
 from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
 from ..engine.orbits import classify_motion, period_of, same_orbit
-from ..engine.settle import ALIGN_PERIODS, check_settle, check_window, measure_window
+from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import INTEGRATED, Column
@@ -91,7 +91,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
 
 
 def _second_start(
-    model: Model, params: dict[str, float], protocol: Mapping[str, Any], first: Mapping[str, Any], window: Any
+    model: Model, params: dict[str, float], protocol: Mapping[str, Any], first: Mapping[str, Any], window: Window
 ) -> dict[str, list]:
     """The second start's columns: its run, and whether it ended elsewhere (a failed run does)."""
     try:
