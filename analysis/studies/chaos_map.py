@@ -31,11 +31,11 @@ import pandas as pd
 
 from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
-from ..engine.orbits import classify_motion, period_of, same_orbit
+from ..engine.orbits import ORBIT_PERIOD, classify_motion, period_of, same_orbit
 from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
-from ..engine.tables import INTEGRATED, Column
+from ..engine.tables import COMMON, INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import (
     SETTLE,
@@ -51,10 +51,11 @@ from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
 MAX_PERIOD = 32
-#: What a second start measures again (:func:`chaos_map`'s ``second_start``), each as ``<name>_second``.
+#: What a second start measures again (:func:`chaos_map`'s ``second_start``), each as ``<name>_second``
+#: (and ``max_abs_<coordinate>_second``).
 SECOND_RUN = ("lambda1", "lambda1_stderr", "orbit_period", "motion")
-#: The columns a second start adds.
-SECOND_START_COLUMNS = (*(f"{name}_second" for name in SECOND_RUN), "start_sensitive", "message_second")
+#: The second start's verdict: whether it ended elsewhere, how (:func:`start_difference`), and why its run failed.
+SECOND_VERDICT = ("start_sensitive", "sensitive_reason", "message_second")
 #: A second start's lambda_1 differs from the first's when they are this many combined standard errors apart.
 SENSITIVE_ERRORS = 3.0
 
@@ -77,7 +78,7 @@ def chaos_map_point(model: Model, params: dict[str, float], protocol: Mapping[st
     dict
         One-row columns: lambda1, lambda1_stderr, orbit_period, motion, max_abs_<coordinate>,
         settled_at (the period after which the window came from a settled orbit; 0: integrated);
-        with ``second_start``, also :data:`SECOND_START_COLUMNS` (:func:`start_sensitive`).
+        with ``second_start``, also :func:`second_start_columns`.
     """
     measured = _measure(model, params, protocol, None)
     window = measured.pop("window")
@@ -99,21 +100,44 @@ def _second_start(
     except IntegrationError as error:  # the first run's results stand; the failure is said
         failed = {"lambda1": math.nan, "lambda1_stderr": math.nan, "orbit_period": 0, "motion": "failed"}
         columns = {f"{name}_second": [failed[name]] for name in SECOND_RUN}
-        return {**columns, "start_sensitive": [True], "message_second": [f"{type(error).__name__}: {error}"]}
-    samples = second.pop("window").samples
+        columns.update({f"max_abs_{c}_second": [math.nan] for c in model.coordinates})
+        message = f"{type(error).__name__}: {error}"
+        return {**columns, "start_sensitive": [True], "sensitive_reason": ["failed"], "message_second": [message]}
+    other = second.pop("window")
     columns = {f"{name}_second": [second[name]] for name in SECOND_RUN}
-    sensitive = start_sensitive({**first, "samples": window.samples}, {**second, "samples": samples})
-    return {**columns, "start_sensitive": [sensitive], "message_second": [""]}
+    assert other.maxabs is not None  # max_per_period > 0
+    columns.update({f"max_abs_{c}_second": [float(other.maxabs[i])] for i, c in enumerate(model.coordinates)})
+    reason = start_difference({**first, "samples": window.samples}, {**second, "samples": other.samples})
+    return {**columns, "start_sensitive": [bool(reason)], "sensitive_reason": [reason], "message_second": [""]}
 
 
-def start_sensitive(first: Mapping[str, Any], second: Mapping[str, Any]) -> bool:
-    """Whether two runs of one point ended on different attractors, as far as their windows tell.
+def second_start_columns(model: Model) -> list[str]:
+    """The columns a second start adds to the map's table, in order.
 
-    They did when their periods differ (0 for none: a periodic orbit against a quasi-periodic or
-    chaotic motion counts), when they are periodic with one period on two orbits
-    (:func:`analysis.engine.orbits.same_orbit` is False: coexisting orbits of one period, as on
+    Parameters
+    ----------
+    model : Model
+        The model (its coordinates' ``max_abs_<coordinate>_second``).
+
+    Returns
+    -------
+    list of str
+        The second run's :data:`SECOND_RUN` and amplitudes, then :data:`SECOND_VERDICT`.
+    """
+    amplitudes = [f"max_abs_{c}_second" for c in model.coordinates]
+    return [*(f"{name}_second" for name in SECOND_RUN), *amplitudes, *SECOND_VERDICT]
+
+
+def start_difference(first: Mapping[str, Any], second: Mapping[str, Any]) -> str:
+    """How two runs of one point ended on different attractors, as far as their windows tell ("" if not).
+
+    They did when their periods differ (``"period"``; no period, 0, counts as a value, so a
+    periodic orbit against a quasi-periodic or chaotic motion counts), when they are periodic
+    with one period on two orbits (``"orbit"``;
+    :func:`analysis.engine.orbits.same_orbit` is False: coexisting orbits of one period, as on
     the two branches of a hysteresis), or when their lambda_1 are more than
-    :data:`SENSITIVE_ERRORS` combined standard errors apart. Two chaotic labels that differ
+    :data:`SENSITIVE_ERRORS` combined standard errors apart (``"lambda1"``; never when either
+    error is NaN, a window under 29 periods). Two chaotic labels that differ
     only in passing the 3-standard-error test are not flagged: the error itself is noisy, and
     near the threshold a label flips between runs on the same attractor.
 
@@ -125,16 +149,17 @@ def start_sensitive(first: Mapping[str, Any], second: Mapping[str, Any]) -> bool
 
     Returns
     -------
-    bool
-        True when they differ.
+    str
+        ``"period"``, ``"orbit"``, ``"lambda1"``, or ``""`` when they agree.
     """
     period = int(first["orbit_period"])
     if period != int(second["orbit_period"]):
-        return True
+        return "period"
     if period > 0 and not same_orbit(first["samples"], second["samples"], period):
-        return True
+        return "orbit"
     apart = abs(float(first["lambda1"]) - float(second["lambda1"]))
-    return bool(apart > SENSITIVE_ERRORS * math.hypot(float(first["lambda1_stderr"]), float(second["lambda1_stderr"])))
+    errors = math.hypot(float(first["lambda1_stderr"]), float(second["lambda1_stderr"]))
+    return "lambda1" if apart > SENSITIVE_ERRORS * errors else ""
 
 
 def _measure(model: Model, params: dict[str, float], protocol: Mapping[str, Any], y0: Any) -> dict[str, Any]:
@@ -173,7 +198,7 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
     x : str
         One of its two parameters.
     second_start : float, optional
-        The second start's displacement, if the map has one (:data:`SECOND_START_COLUMNS`).
+        The second start's displacement, if the map has one (:func:`second_start_columns`).
 
     Returns
     -------
@@ -187,25 +212,38 @@ def chaos_map_columns(model: Model, x: str, second_start: float | None = None) -
             model.unit(c), f"max |{c}| over the kept window (16 samples a forcing period)", INTEGRATED, f"max |{c}|"
         )
     if second_start is not None:
-        start = f"from rest displaced by {second_start:g} (analysis.engine.integrate.nudged_start)"
-        columns["lambda1_second"] = dataclasses.replace(
-            known["lambda1"], description=f"lambda1 {start}", label="λ₁, 2nd start"
-        )
-        columns["motion_second"] = dataclasses.replace(
-            known["motion"], description=f"motion {start}", label="motion, 2nd start"
-        )
-        columns["lambda1_stderr_second"] = dataclasses.replace(
-            known["lambda1_stderr"], description="standard error of lambda1_second", label="λ₁ std. error, 2nd start"
-        )
-        columns["orbit_period_second"] = Column(
-            "1", f"orbit_period {start} (0: none, or its run failed)", label="period, 2nd start"
-        )
-        columns["start_sensitive"] = Column(
-            "-",
-            "whether the second start ends elsewhere: another orbit_period, another orbit of the same period, "
-            f"lambda1 more than {SENSITIVE_ERRORS:g} combined standard errors from lambda1_second, or a failed run",
-        )
-        columns["message_second"] = Column("-", "why the second start's run failed (empty: it did not)")
+        columns.update(_second_start_descriptions(model, known, columns, second_start))
+    return columns
+
+
+def _second_start_descriptions(
+    model: Model, known: Mapping[str, Column], first: Mapping[str, Column], second_start: float
+) -> dict[str, Column]:
+    """What the second start's columns hold: the first run's columns, from the displaced start."""
+    state = ", ".join(f"{n} = {v:.3g}" for n, v in zip(model.state_names, nudged_start(model, second_start)))
+    start = f"from rest displaced by {second_start:g} (Euclidean norm, fixed direction: {state})"
+    columns = {
+        "lambda1_second": dataclasses.replace(known["lambda1"], description=f"lambda1 {start}", label="λ₁, 2nd"),
+        "lambda1_stderr_second": dataclasses.replace(
+            known["lambda1_stderr"], description="standard error of lambda1_second", label="λ₁ std. error, 2nd"
+        ),
+        "orbit_period_second": dataclasses.replace(
+            COMMON[ORBIT_PERIOD], description=f"orbit_period {start} (0 also when its run failed)", label="period, 2nd"
+        ),
+        "motion_second": dataclasses.replace(
+            known["motion"], description=f"motion {start} (failed: its run failed)", label="motion, 2nd"
+        ),
+    }
+    for c in model.coordinates:
+        column = first[f"max_abs_{c}"]
+        columns[f"max_abs_{c}_second"] = dataclasses.replace(column, description=f"{column.description}, {start}")
+    columns["start_sensitive"] = Column("-", "whether the second start ends elsewhere (sensitive_reason says how)")
+    columns["sensitive_reason"] = Column(
+        "-",
+        "period (another orbit_period, 0 for none), orbit (another orbit of the same period), lambda1 (more than "
+        f"{SENSITIVE_ERRORS:g} combined standard errors apart), failed (message_second), or empty: the same",
+    )
+    columns["message_second"] = Column("-", "why the second start's run failed (empty: it did not)")
     return columns
 
 
@@ -317,6 +355,7 @@ def chaos_map_figure(
     y_degrees: bool = False,
     marks: Sequence[Mapping[str, Any]] = (),
     title: str = "",
+    second_start: float | None = None,
 ) -> list[Path]:
     """lambda_1 as a colour map (diverging, centred on zero), the periods written in.
 
@@ -325,7 +364,7 @@ def chaos_map_figure(
     model : Model
         The model (for units).
     table : pandas.DataFrame
-        The map's table (its ``start_sensitive`` points, if any, are circled).
+        The map's table (its ``start_sensitive`` points, if any, carry a triangle in a corner).
     stem : pathlib.Path
         Where to save (``.png`` and ``.pdf``).
     x, y : str
@@ -337,6 +376,8 @@ def chaos_map_figure(
         ``"label"`` (values in the parameters' own units).
     title : str
         The figure's title.
+    second_start : float, optional
+        The map's second start, named in the legend of its flagged points.
 
     Returns
     -------
@@ -367,9 +408,7 @@ def chaos_map_figure(
     failed = table[table["status"] != "ok"]
     if len(failed):
         ax.plot(failed[x] * sx, failed[y] * sy, "x", color="k", ms=3, label="failed point")
-    flagged = table[table["start_sensitive"].fillna(False).astype(bool)] if "start_sensitive" in table else table[:0]
-    if len(flagged):
-        ax.plot(flagged[x] * sx, flagged[y] * sy, "o", mfc="none", mec="k", ms=7, label="a 2nd start ends elsewhere")
+    flagged = _draw_second_start(ax, table, x, y, xs * sx, ys * sy, sx, sy, second_start)
     fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: > 0, blue: < 0; chaotic: > 3 standard errors)")
     _label_periods(ax, xs * sx, ys * sy, orbit)
     _draw_marks(ax, marks, sx, sy)
@@ -382,6 +421,25 @@ def chaos_map_figure(
         fontsize=11,
     )
     return save(fig, stem)
+
+
+def _draw_second_start(
+    ax: Any, table: pd.DataFrame, x: str, y: str, xs: np.ndarray, ys: np.ndarray, sx: float, sy: float, size: Any
+) -> pd.DataFrame:
+    """A triangle in the upper right corner of each cell where the second start ended elsewhere (beside
+    the period written at the centre); the flagged rows."""
+    if "start_sensitive" not in table:
+        return table[:0]
+    flagged = table[table["start_sensitive"].fillna(False).astype(bool)]
+    if len(flagged):
+        dx = float(np.median(np.diff(xs))) if len(xs) > 1 else 1.0
+        dy = float(np.median(np.diff(ys))) if len(ys) > 1 else 1.0
+        where = f"displaced by {size:g} " if size is not None else ""
+        ax.plot(
+            flagged[x] * sx + 0.3 * dx, flagged[y] * sy + 0.3 * dy, "^", color="k", ms=5,
+            label=f"a start {where}ends elsewhere (sensitive_reason)",
+        )  # fmt: skip
+    return flagged
 
 
 def _on_grid(table: pd.DataFrame, x: str, y: str, xs: np.ndarray, ys: np.ndarray, column: str) -> np.ndarray:
@@ -474,7 +532,7 @@ def chaos_map_study(
     StudyResult
         Table ``chaos_map_<x>_<y>``: ``x``, ``y``, lambda1, lambda1_stderr, orbit_period (0:
         none), motion, max_abs_<coordinate> for every coordinate, settled_at (with
-        ``second_start``: :data:`SECOND_START_COLUMNS`), status, message.
+        ``second_start``: :func:`second_start_columns`), status, message.
     """
     protocol: dict[str, Any] = {"periods": periods, "keep": keep, "solver": solver, "settle": settle}
     sweep = chaos_map(model, params, x, x_values, y, y_values, **protocol, second_start=second_start, name=name)
@@ -489,20 +547,33 @@ def chaos_map_study(
     path = writer.out / (figure_stem or sweep.name)
     writer.figure(
         chaos_map_figure(
-            model, table, path, x=x, y=y, x_degrees=x_degrees, y_degrees=y_degrees, marks=marks, title=title
+            model,
+            table,
+            path,
+            x=x,
+            y=y,
+            x_degrees=x_degrees,
+            y_degrees=y_degrees,
+            marks=marks,
+            title=title,
+            second_start=second_start,
         )
     )
-    counts = table["motion"].value_counts().to_dict() if "motion" in table else {}
-    if second_start is None:
-        return writer.result(table=table, motion_counts=counts)
-    sensitive = int(table["start_sensitive"].fillna(False).astype(bool).sum())
-    return writer.result(table=table, motion_counts=counts, start_sensitive=sensitive)
+    return writer.result(table=table, **_counts(table))
+
+
+def _counts(table: pd.DataFrame) -> dict[str, Any]:
+    """The study's counts: of each motion label, and of the points a second start flagged (if any)."""
+    counts: dict[str, Any] = {"motion_counts": table["motion"].value_counts().to_dict() if "motion" in table else {}}
+    if "start_sensitive" in table:
+        counts["start_sensitive"] = int(table["start_sensitive"].fillna(False).astype(bool).sum())
+    return counts
 
 
 def _measured(model: Model, second_start: float | None) -> list[str]:
     """The measured columns of the map's table, in order."""
     coordinates = [f"max_abs_{c}" for c in model.coordinates]
-    second = list(SECOND_START_COLUMNS) if second_start is not None else []
+    second = second_start_columns(model) if second_start is not None else []
     return ["lambda1", "lambda1_stderr", "orbit_period", "motion", *coordinates, SETTLED_AT, *second]
 
 
@@ -516,16 +587,24 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         )
         p.add_argument(f"--{axis}-degrees", action="store_true", help="its start/stop are in degrees (an angle in rad)")
     p.add_argument("--periods", type=positive_int, default=1440, help="forcing periods per point (default 1440)")
-    p.add_argument("--keep", type=positive_int, default=250, help="of which the last are measured (default 250)")
+    p.add_argument(
+        "--keep",
+        type=positive_int,
+        default=250,
+        help="of which the last are measured (default 250; lambda_1's standard error needs at least 29)",
+    )
     settle_argument(p)
     p.add_argument(
         "--second-start",
         type=positive_float,
         default=None,
+        metavar="SIZE",
         help=(
-            "measure every point again from rest displaced by this norm and flag the points where it ends "
-            "elsewhere (start_sensitive: another period, or lambda_1 3 combined standard errors apart); doubles "
-            "the cost (default: one start)"
+            "measure every point again from rest displaced by SIZE (the Euclidean norm of the state's displacement, "
+            "in the states' own units, along one fixed pseudo-random direction) and flag the points where it ends "
+            "elsewhere (start_sensitive; sensitive_reason: another period, another orbit of the same period, "
+            "lambda_1 more than 3 combined standard errors apart, or a failed run); doubles the cost "
+            "(default: one start)"
         ),
     )
 

@@ -373,6 +373,7 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     table = pd.read_csv(out / "chaos_map_F_w.csv", comment="#").set_index("F")
     assert table["motion"].tolist() == ["period-1", "period-1"]
     assert table["start_sensitive"].tolist() == [False, True]
+    assert table["sensitive_reason"].fillna("").tolist() == ["", "period"]
     assert table.loc[12.0, "motion_second"] == "chaotic" and table.loc[12.0, "lambda1_second"] > 0.1
     assert table["orbit_period_second"].tolist() == [1, 0] and table["lambda1_stderr_second"].notna().all()
     assert np.allclose(table["lambda1_second"].loc[2.0], -0.025, atol=3 * table["lambda1_stderr_second"].loc[2.0])
@@ -392,7 +393,7 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
 
 
 def test_a_second_start_is_flagged_for_another_period_or_orbit_or_lambda1_not_for_a_label_at_the_threshold():
-    from analysis.studies.chaos_map import start_sensitive
+    from analysis.studies.chaos_map import start_difference
 
     orbit = np.array([[0.3, -1.0], [0.1, 0.5], [-0.2, 0.4]])  # a period-3 orbit's strobe states
 
@@ -400,15 +401,15 @@ def test_a_second_start_is_flagged_for_another_period_or_orbit_or_lambda1_not_fo
         samples = np.tile(orbit, (4, 1)) if samples is None else samples
         return {"orbit_period": period, "lambda1": lam, "lambda1_stderr": stderr, "samples": samples}
 
-    assert start_sensitive(run(1, -0.02, 0.001), run(9, -0.02, 0.001))  # two periodic orbits
-    assert start_sensitive(run(1, -0.02, 0.001), run(0, -0.02, 0.05))  # an orbit against no period
-    assert start_sensitive(run(0, 0.32, 0.037), run(0, 0.0, 0.029))  # 0.32 apart: 6.9 combined errors
+    assert start_difference(run(1, -0.02, 0.001), run(9, -0.02, 0.001)) == "period"  # two periodic orbits
+    assert start_difference(run(1, -0.02, 0.001), run(0, -0.02, 0.05)) == "period"  # an orbit against none
+    assert start_difference(run(0, 0.32, 0.037), run(0, 0.0, 0.029)) == "lambda1"  # 6.9 combined errors apart
     # chaotic (0.166 > 3 x 0.031) against not (0.095 < 3 x 0.04): 1.4 combined errors, one attractor
-    assert not start_sensitive(run(0, 0.166, 0.031), run(0, 0.095, 0.04))
-    assert not start_sensitive(run(0, 0.2, float("nan")), run(0, 0.0, 0.01))  # no error: no verdict
+    assert start_difference(run(0, 0.166, 0.031), run(0, 0.095, 0.04)) == ""
+    assert start_difference(run(0, 0.2, float("nan")), run(0, 0.0, 0.01)) == ""  # no error: no verdict
     entered_later = np.roll(np.tile(orbit, (4, 1)), 1, axis=0)  # the same orbit, another phase of its cycle
-    assert not start_sensitive(run(3, -0.05, 0.001), run(3, -0.05, 0.001, entered_later))
-    assert start_sensitive(run(3, -0.05, 0.001), run(3, -0.05, 0.001, np.tile(2 * orbit, (4, 1))))  # another
+    assert start_difference(run(3, -0.05, 0.001), run(3, -0.05, 0.001, entered_later)) == ""
+    assert start_difference(run(3, -0.05, 0.001), run(3, -0.05, 0.001, np.tile(2 * orbit, (4, 1)))) == "orbit"
 
 
 def test_a_second_start_tells_the_two_period_1_orbits_of_a_hardening_duffing_oscillator_apart(models):
@@ -423,7 +424,8 @@ def test_a_second_start_tells_the_two_period_1_orbits_of_a_hardening_duffing_osc
     point = chaos_map_point(model, model.params(base), sweep.protocol)
     assert point["orbit_period"] == point["orbit_period_second"] == [1]
     assert np.allclose([point["lambda1"][0], point["lambda1_second"][0]], -0.05, atol=1e-3)
-    assert point["start_sensitive"] == [True] and point["message_second"] == [""]
+    assert point["start_sensitive"] == [True] and point["sensitive_reason"] == ["orbit"]
+    assert point["message_second"] == [""] and point["max_abs_x_second"][0] > 2 * point["max_abs_x"][0]
 
 
 def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
@@ -434,7 +436,8 @@ def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
     point = chaos_map_point(model, model.params({"F": 4.0}), sweep.protocol)
     assert point["motion"] == ["period-1"] and np.isfinite(point["lambda1"][0])  # the run from rest
     assert point["motion_second"] == ["failed"] and np.isnan(point["lambda1_second"][0])
-    assert point["start_sensitive"] == [True] and point["message_second"][0].startswith("IntegrationError")
+    assert point["start_sensitive"] == [True] and point["sensitive_reason"] == ["failed"]
+    assert point["message_second"][0].startswith("IntegrationError") and np.isnan(point["max_abs_x_second"][0])
     for bad in (True, float("inf"), -1.0, "3"):
         with pytest.raises(ValueError, match=r"second_start=.* must be a positive finite displacement"):
             chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
