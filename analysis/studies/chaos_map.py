@@ -236,7 +236,9 @@ def _second_start_descriptions(
     }
     for c in model.coordinates:
         column = first[f"max_abs_{c}"]
-        columns[f"max_abs_{c}_second"] = dataclasses.replace(column, description=f"{column.description}, {start}")
+        columns[f"max_abs_{c}_second"] = dataclasses.replace(
+            column, description=f"{column.description}, {start}", label=f"max |{c}|, 2nd"
+        )
     columns["start_sensitive"] = Column("-", "whether the second start ends elsewhere (sensitive_reason says how)")
     columns["sensitive_reason"] = Column(
         "-",
