@@ -313,7 +313,7 @@ def chaos_map(
 
 
 def check_second_start(second_start: float | None) -> float | None:
-    """``second_start`` as a float, or None; a ValueError naming it when it is not a positive finite number.
+    """``second_start`` as a float, or None; an error naming it when it is not a positive finite number.
 
     Parameters
     ----------
@@ -327,21 +327,59 @@ def check_second_start(second_start: float | None) -> float | None:
 
     Raises
     ------
+    TypeError
+        When it is not a real number (a bool or a string, say), naming ``second_start``.
     ValueError
-        Naming ``second_start`` and what is allowed.
+        When it is not positive and finite, naming ``second_start`` and what is allowed.
     """
     if second_start is None:
         return None
-    number = isinstance(second_start, numbers.Real) and not isinstance(second_start, bool)
-    if not (number and math.isfinite(second_start) and second_start > 0):
-        raise ValueError(f"second_start={second_start!r} must be a positive finite displacement of the start, or None")
+    allowed = "a positive finite displacement of the start, or None for one start"
+    if not isinstance(second_start, numbers.Real) or isinstance(second_start, bool):
+        raise TypeError(f"second_start={second_start!r} must be a number: {allowed}")
+    if not (math.isfinite(second_start) and second_start > 0):
+        raise ValueError(f"second_start={second_start!r} must be {allowed}")
     return float(second_start)
+
+
+def second_start_size(text: str) -> float:
+    """``--second-start``'s value: a positive number; the error says that omitting the option gives one start.
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    float
+        The displacement.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        When it is not a positive finite number.
+    """
+    try:
+        return positive_float(text)
+    except argparse.ArgumentTypeError as error:
+        raise argparse.ArgumentTypeError(
+            f"{error} (omit --second-start to measure each point from rest only)"
+        ) from None
+
+
+def _cell_width(values: np.ndarray) -> float:
+    """The typical width of a cell around sorted centres; for one value, 2 % of it (1 at zero)."""
+    if len(values) > 1:
+        return float(np.median(np.diff(values)))
+    return 0.02 * abs(float(values[0])) or 1.0
 
 
 def _edges(values: np.ndarray) -> np.ndarray:
     """Cell edges around sorted cell centres."""
     if len(values) == 1:
-        return np.array([values[0] - 0.5, values[0] + 0.5])
+        half = 0.5 * _cell_width(values)
+        return np.array([values[0] - half, values[0] + half])
     mid = 0.5 * (values[1:] + values[:-1])
     return np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
 
@@ -416,6 +454,10 @@ def chaos_map_figure(
     _draw_marks(ax, marks, sx, sy)
     if marks or len(failed) or len(flagged):
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    if len(xs) == 1:
+        ax.set_xticks(xs * sx)
+    if len(ys) == 1:
+        ax.set_yticks(ys * sy)
     ax.set_xlabel(label(x, "deg" if x_degrees else model.parameter(x).unit))
     ax.set_ylabel(label(y, "deg" if y_degrees else model.parameter(y).unit))
     ax.set_title(
@@ -434,8 +476,7 @@ def _draw_second_start(
         return table[:0]
     flagged = table[table["start_sensitive"].fillna(False).astype(bool)]
     if len(flagged):
-        dx = float(np.median(np.diff(xs))) if len(xs) > 1 else 1.0
-        dy = float(np.median(np.diff(ys))) if len(ys) > 1 else 1.0
+        dx, dy = _cell_width(xs), _cell_width(ys)
         where = f"displaced by {size:g} " if size is not None else ""
         ax.plot(
             flagged[x] * sx + 0.3 * dx, flagged[y] * sy + 0.3 * dy, "^", color="k", ms=5,
@@ -598,7 +639,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     settle_argument(p)
     p.add_argument(
         "--second-start",
-        type=positive_float,
+        type=second_start_size,
         default=None,
         metavar="SIZE",
         help=(

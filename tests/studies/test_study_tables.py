@@ -387,7 +387,7 @@ def test_a_second_start_flags_where_ueda_s_oscillator_has_two_attractors(tmp_pat
     assert (out / "chaos_map_F_w.png").exists()
     with pytest.raises(SystemExit):  # argparse: a displacement must be positive
         cli_main([*arguments, "--second-start", "0"])
-    assert "--second-start: 0 is not allowed: give a positive number" in capsys.readouterr().err
+    assert "--second-start: 0 is not allowed: give a positive number (omit --second-start" in capsys.readouterr().err
     with pytest.raises(ValueError, match=r"second_start=nan must be a positive finite displacement"):
         chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=float("nan"))
 
@@ -438,8 +438,11 @@ def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
     assert point["motion_second"] == ["failed"] and np.isnan(point["lambda1_second"][0])
     assert point["start_sensitive"] == [True] and point["sensitive_reason"] == ["failed"]
     assert point["message_second"][0].startswith("IntegrationError") and np.isnan(point["max_abs_x_second"][0])
-    for bad in (True, float("inf"), -1.0, "3"):
+    for bad in (float("inf"), -1.0, 0.0):
         with pytest.raises(ValueError, match=r"second_start=.* must be a positive finite displacement"):
+            chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
+    for bad in (True, "3"):
+        with pytest.raises(TypeError, match=r"second_start=.* must be a number: a positive finite displacement"):
             chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
 
 
