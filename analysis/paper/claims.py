@@ -20,6 +20,15 @@ from .constants import HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDIN
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
 JUMP_MERGE_HZ = 0.025
+#: A label without a period is fragile when lambda_1 lies within this many standard errors of
+#: the chaos threshold (3 standard errors). Measured on the half-car's Figs. 5, 6(a) and 6(b)
+#: lines (757 alphas), each point re-run from a start displaced by 1e-8 (`halfcar chaos-map
+#: --second-start 1e-8`): of the 350 labels without a period in both runs and on the same
+#: attractor, 49 changed between chaotic and quasi-periodic; 26 of them lay within one standard
+#: error of the threshold, 45 within 2.5 (which holds 158 of the 350 labels).
+FRAGILE_STDERRS = 2.5
+#: The same in words, for the claims' texts.
+FRAGILE_RULE = f"no period and lambda_1 within {FRAGILE_STDERRS:g} standard errors of the 3-standard-error threshold"
 
 
 @dataclass
@@ -299,16 +308,17 @@ def _periodic(label: str) -> bool:
 
 
 def _fragile_mask(per_value: pd.DataFrame) -> np.ndarray:
-    """Per value: no period, and lambda_1 within one standard error of the chaos threshold (3 standard errors)."""
+    """Per value: no period, and lambda_1 within :data:`FRAGILE_STDERRS` standard errors of the chaos
+    threshold (3 standard errors)."""
     if "lambda1" not in per_value or "lambda1_stderr" not in per_value:
         return np.zeros(len(per_value), dtype=bool)
     no_period = ~per_value["motion"].astype(str).map(_periodic)
     distance = (per_value["lambda1"] - 3 * per_value["lambda1_stderr"]).abs()
-    return (no_period & (distance < per_value["lambda1_stderr"])).to_numpy()
+    return (no_period & (distance < FRAGILE_STDERRS * per_value["lambda1_stderr"])).to_numpy()
 
 
 def _fragile(per_value: pd.DataFrame) -> str:
-    return f"{_count(int(_fragile_mask(per_value).sum()), 'label')} fragile: no period and lambda_1 within one standard error of the 3-standard-error threshold"
+    return f"{_count(int(_fragile_mask(per_value).sum()), 'label')} fragile: {FRAGILE_RULE}"
 
 
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
@@ -317,9 +327,9 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     A value labelled neither periodic nor chaotic (no period found, and lambda_1 not above three
     standard errors) is not evidence of periodic motion: on a 250-period window such labels
     sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
-    value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 within one standard
-    error of the threshold) evidence of chaos: resampling the window (or the last bits of the
-    integration) flips it, so a pair whose chaotic value is fragile is counted apart.
+    value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 within
+    :data:`FRAGILE_STDERRS` standard errors of the threshold) evidence of chaos: a run from a
+    start displaced by 1e-8 often flips it, so a pair whose chaotic value is fragile is counted apart.
 
     Parameters
     ----------
@@ -560,7 +570,7 @@ def claim_windows_and_crises(
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
         "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
         "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither; "
-        "nor does a window or crisis beside a fragile chaotic label (no period and lambda_1 within one standard error of the 3-standard-error threshold), listed apart",
+        f"nor does a window or crisis beside a fragile chaotic label ({FRAGILE_RULE}), listed apart",
     )
 
 

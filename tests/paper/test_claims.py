@@ -229,13 +229,14 @@ def test_report_is_self_contained_and_loads_in_a_browser(tmp_path):
     assert broken is not None and broken["images"] == 1 and broken["broken"] == 1
 
 
-def test_a_label_within_one_standard_error_of_the_chaos_threshold_is_counted_fragile():
-    table = per_value(["chaotic", "quasi-periodic or long period", "chaotic", "period-2"]).assign(
-        lambda1=[0.35, 0.25, 0.50, 0.30],  # threshold 3 x 0.1 = 0.3: 0.35 and 0.25 are within 0.1 of it
-        lambda1_stderr=[0.1, 0.1, 0.1, 0.1],  # 0.50 is not; the period-2 value has a period
+def test_a_label_within_2_5_standard_errors_of_the_chaos_threshold_is_counted_fragile():
+    table = per_value(["chaotic", "quasi-periodic or long period", "chaotic", "chaotic", "period-2"]).assign(
+        lambda1=[0.54, 0.06, 0.56, 0.70, 0.30],  # threshold 3 x 0.1 = 0.3: 0.54 and 0.06 are within 0.25 of it
+        lambda1_stderr=[0.1, 0.1, 0.1, 0.1, 0.1],  # 0.56 and 0.70 are not; the period-2 value has a period
     )
     assert (
-        "(2 labels fragile: no period and lambda_1 within one standard error" in r.claim_damping_sensitivity(table).ours
+        "(2 labels fragile: no period and lambda_1 within 2.5 standard errors of the 3-standard-error threshold"
+        in r.claim_damping_sensitivity(table).ours
     )
 
 
@@ -254,7 +255,7 @@ def test_a_range_no_sweep_spans_is_read_from_the_sweep_with_most_values_there_or
 
 
 def test_a_periodic_value_next_to_a_fragile_chaotic_label_is_no_evidence_of_the_jump():
-    """Fig. 4's rule: a chaotic label within one standard error of the threshold flips when resampled,
+    """Fig. 4's rule: a chaotic label within 2.5 standard errors of the threshold may flip in a re-run,
     so a period-n value beside it makes the verdict partly, not reproduced; beside a robust one it does."""
     motions = ["quasi-periodic or long period", "chaotic", "period-28", "quasi-periodic or long period"]
     stderr = [0.05, 0.068, 0.03, 0.05]
@@ -262,7 +263,7 @@ def test_a_periodic_value_next_to_a_fragile_chaotic_label_is_no_evidence_of_the_
     claim = r.claim_damping_sensitivity(fragile)
     assert claim.verdict == r.PARTLY
     assert "only where the chaotic label is fragile: 1 pair, e.g. 1000 -> 2000 kg/s" in claim.ours
-    robust = fragile.assign(lambda1=[0.1, 0.40, -0.02, 0.05])  # 5.9 sigma
+    robust = fragile.assign(lambda1=[0.1, 0.40, -0.02, 0.05])  # 5.9 sigma: 2.9 above the threshold
     claim = r.claim_damping_sensitivity(robust)
     assert claim.verdict == r.REPRODUCED and "fragile chaotic label" not in claim.ours
 
