@@ -313,7 +313,7 @@ def chaos_map(
 
 
 def check_second_start(second_start: float | None) -> float | None:
-    """``second_start`` as a float, or None; an error naming it when it is not a positive finite number.
+    """``second_start`` as a float, or None; a ValueError naming it when it is not a positive finite number.
 
     Parameters
     ----------
@@ -327,16 +327,15 @@ def check_second_start(second_start: float | None) -> float | None:
 
     Raises
     ------
-    TypeError
-        When it is not a real number (a bool or a string, say), naming ``second_start``.
     ValueError
-        When it is not positive and finite, naming ``second_start`` and what is allowed.
+        When it is not a positive finite number (a bool or a string neither, as for the
+        package's other parameters), naming ``second_start`` and what is allowed.
     """
     if second_start is None:
         return None
     allowed = "a positive finite displacement of the start, or None for one start"
     if not isinstance(second_start, numbers.Real) or isinstance(second_start, bool):
-        raise TypeError(f"second_start={second_start!r} must be a number: {allowed}")
+        raise ValueError(f"second_start={second_start!r} must be a number: {allowed}")
     if not (math.isfinite(second_start) and second_start > 0):
         raise ValueError(f"second_start={second_start!r} must be {allowed}")
     return float(second_start)

@@ -442,7 +442,7 @@ def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
         with pytest.raises(ValueError, match=r"second_start=.* must be a positive finite displacement"):
             chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
     for bad in (True, "3"):
-        with pytest.raises(TypeError, match=r"second_start=.* must be a number: a positive finite displacement"):
+        with pytest.raises(ValueError, match=r"second_start=.* must be a number: a positive finite displacement"):
             chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
 
 
@@ -464,3 +464,28 @@ def test_a_second_start_flags_the_mirror_image_of_an_asymmetric_orbit(models):
     second = np.asarray(simulate(model, p, 400 * T, y0=nudged_start(model, 3.0), sample_dt=T / 2).y)
     np.testing.assert_allclose(second[-1], -first[-2], atol=1e-4)  # y2(kT) = -y1(kT - T/2)
     assert np.abs(second[-1] - first[-1]).max() > 0.5  # and not the first orbit
+
+
+@pytest.mark.parametrize(("value", "limits"), [(-2.0, (-2.02, -1.98)), (0.0, (-0.5, 0.5)), (3.6, (3.564, 3.636))])
+def test_a_map_axis_of_one_value_is_drawn_2_percent_of_the_value_wide_with_one_tick(
+    models, tmp_path, monkeypatch, value, limits
+):
+    """A 1 x N map (a line) is a strip around its one value, 1 wide at zero; the other axis keeps its cells."""
+    import matplotlib.figure
+
+    from analysis.studies.chaos_map import chaos_map_figure
+
+    drawn = []
+    original = matplotlib.figure.Figure.savefig
+
+    def recording(fig, *args, **kwargs):
+        drawn.append((fig.axes[0].get_xlim(), list(fig.axes[0].get_xticks()), fig.axes[0].get_ylim()))
+        return original(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", recording)
+    table = pd.DataFrame({"F": value, "w": [1.0, 2.0, 4.0], "lambda1": [0.1, -0.1, 0.2], "orbit_period": [0, 1, 0]})
+    table = table.assign(status="ok", start_sensitive=[True, False, False])  # a flag's triangle inside its cell
+    chaos_map_figure(models["duffing"], table, tmp_path / "map", x="F", y="w")
+    xlim, xticks, ylim = drawn[0]
+    assert xlim == pytest.approx(limits) and xticks == pytest.approx([value])
+    assert ylim == pytest.approx((0.5, 5.0))  # cell edges halfway between 1, 2, 4 and as far beyond the ends
