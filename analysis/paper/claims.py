@@ -21,11 +21,13 @@ from .constants import HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDIN
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
 JUMP_MERGE_HZ = 0.025
 #: A label without a period is fragile when lambda_1 lies within this many standard errors of
-#: the chaos threshold (3 standard errors). Measured on the half-car's Figs. 5, 6(a) and 6(b)
-#: lines (757 alphas), each point re-run from a start displaced by 1e-8 (`halfcar chaos-map
-#: --second-start 1e-8`): of the 350 labels without a period in both runs and on the same
-#: attractor, 49 changed between chaotic and quasi-periodic; 26 of them lay within one standard
-#: error of the threshold, 45 within 2.5 (which holds 158 of the 350 labels).
+#: the chaos threshold (3 standard errors). Chosen on one measurement: the half-car's Figs. 5,
+#: 6(a) and 6(b) lines at f = 3.6 Hz (757 alphas), each point run again from a start displaced by
+#: 1e-8 (`halfcar chaos-map --second-start 1e-8`). Of the 217 chaotic labels of the run from rest
+#: with no period in either run and not flagged ``start_sensitive``, 22 were not chaotic in the
+#: second run: 6 had lambda_1 within one standard error of the threshold, 18 within 2.5 (which
+#: holds 100 of the 217), and 4 lay 3.3-6.0 errors above it, where the second run's standard
+#: error was 1.6-2x the first's. Catching those would take 6.5 errors and mark 197 of the 217.
 FRAGILE_STDERRS = 2.5
 #: The same in words, for the claims' texts.
 FRAGILE_RULE = f"no period and lambda_1 within {FRAGILE_STDERRS:g} standard errors of the 3-standard-error threshold"
@@ -329,7 +331,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
     value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 within
     :data:`FRAGILE_STDERRS` standard errors of the threshold) evidence of chaos: a run from a
-    start displaced by 1e-8 often flips it, so a pair whose chaotic value is fragile is counted apart.
+    start displaced by 1e-8 may flip it, so a pair whose chaotic value is fragile is counted apart.
 
     Parameters
     ----------
@@ -468,7 +470,7 @@ def _windows_and_crises_in(part: pd.DataFrame) -> _WindowsAndCrises:
     its chaotic neighbours is a coexisting attractor the run from rest landed on: neither a
     window of the chaotic attractor nor a change of its size. A window whose nearest chaotic
     value on either side, or a crisis whose chaotic value, is fragile (:func:`_fragile_mask`)
-    is listed apart: resampled, that label may not be chaotic.
+    is listed apart: in a run from a displaced start, that label may not be chaotic.
     """
     motion = part["motion"].tolist()
     fragile = _fragile_mask(part)

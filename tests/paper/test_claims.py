@@ -230,9 +230,10 @@ def test_report_is_self_contained_and_loads_in_a_browser(tmp_path):
 
 
 def test_a_label_within_2_5_standard_errors_of_the_chaos_threshold_is_counted_fragile():
-    table = per_value(["chaotic", "quasi-periodic or long period", "chaotic", "chaotic", "period-2"]).assign(
-        lambda1=[0.54, 0.06, 0.56, 0.70, 0.30],  # threshold 3 x 0.1 = 0.3: 0.54 and 0.06 are within 0.25 of it
-        lambda1_stderr=[0.1, 0.1, 0.1, 0.1, 0.1],  # 0.56 and 0.70 are not; the period-2 value has a period
+    motions = ["chaotic", "quasi-periodic or long period", "chaotic", "chaotic", "quasi-periodic or long period"]
+    table = per_value([*motions, "period-2"]).assign(
+        lambda1=[0.54, 0.06, 0.56, 0.70, 0.04, 0.30],  # threshold 3 x 0.1 = 0.3: 0.54 and 0.06 are within 0.25 of it
+        lambda1_stderr=0.1,  # 0.56, 0.70 (above) and 0.04 (below) are not; the period-2 value has a period
     )
     assert (
         "(2 labels fragile: no period and lambda_1 within 2.5 standard errors of the 3-standard-error threshold"
@@ -269,7 +270,7 @@ def test_a_periodic_value_next_to_a_fragile_chaotic_label_is_no_evidence_of_the_
 
 
 def test_a_window_or_crisis_beside_a_fragile_chaotic_label_is_listed_apart():
-    """Figs. 5-6's rule as Fig. 4's: a chaotic label 3.3 standard errors above zero flips when resampled,
+    """Figs. 5-6's rule as Fig. 4's: a chaotic label 3.3 standard errors above zero may flip in a run from a displaced start,
     so a window bounded by it, or a crisis at it, is not counted; bounded by robust labels they are."""
     alpha = np.radians(np.r_[np.arange(0, 61, 5), np.arange(290, 361, 5)])
     inside = ["chaotic", "chaotic", "period-3", "chaotic", "chaotic"]
