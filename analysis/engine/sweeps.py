@@ -19,8 +19,10 @@ continuation steps also save the carried state). A run that is interrupted
 (Ctrl-C) or killed resumes on the next call with the same sweep: finished
 points are read back, not recomputed, and the final table is identical to an
 uninterrupted run's. The store's name includes a hash of the sweep (model
-code, parameters, values, protocol, task), so a changed sweep never reuses
-stale points. Independent points are stored by the main process as their
+code, parameters, values, protocol, task) and of the package's version, so a
+changed sweep never reuses stale points, nor a new release the points of an
+old one (whose estimators may differ; within one version an edit to the
+package's Python is not seen). Independent points are stored by the main process as their
 futures complete; continuation steps by the worker (resuming those needs the
 workers to share the main process's filesystem, as a process pool does).
 
@@ -47,6 +49,8 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+import derivation
+
 from .build import exclusive_lock
 from .integrate import IntegrationError
 from .model import Model, ParameterError
@@ -65,7 +69,9 @@ StepTask = Callable[[Model, dict[str, float], Mapping[str, Any], Any], tuple[pd.
 
 
 def _fingerprint(*parts: Any) -> str:
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=repr).encode()).hexdigest()[:12]
+    """12 hex digits of the hash of ``parts`` and of the package's version."""
+    keyed = (derivation.__version__, *parts)
+    return hashlib.sha256(json.dumps(keyed, sort_keys=True, default=repr).encode()).hexdigest()[:12]
 
 
 def _task_name(fn: Callable[..., Any]) -> str:
@@ -106,7 +112,7 @@ class Sweep:
         return [dict(zip(names, map(float, combo))) for combo in itertools.product(*self.axes.values())]
 
     def key(self) -> str:
-        """A hash of everything that determines the results (model code, parameters, task).
+        """A hash of everything that determines the results (model code, parameters, task, version).
 
         Returns
         -------

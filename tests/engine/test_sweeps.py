@@ -172,6 +172,23 @@ def test_a_changed_sweep_does_not_reuse_stored_points(duffing, tmp_path):
     assert a.key() != b.key()
 
 
+def test_points_stored_by_another_release_are_computed_again(duffing, tmp_path, monkeypatch):
+    """The parts store is keyed by the package's version: an upgrade whose estimators changed never
+    resumes the old release's points into a new table (a Continuation's key too)."""
+    import derivation
+
+    sweep = section_sweep(duffing, {"periods": 10, "keep": 2})
+    continuation = Continuation("c", duffing, duffing.default_params(), "c", {"up": [0.1]}, sweep_tasks.duffing_step)
+    old = run(sweep, workdir=tmp_path, executor=cf.ThreadPoolExecutor(2), progress=False, keep_parts=True)
+    before = (sweep.key(), continuation.key())
+    monkeypatch.setattr(derivation, "__version__", derivation.__version__ + ".post1")
+    assert sweep.key() != before[0] and continuation.key() != before[1]
+    new = run(sweep, workdir=tmp_path, executor=cf.ThreadPoolExecutor(2), progress=False, keep_parts=True)
+    stores = {p.name: len(PartStore(p).keys()) for p in (tmp_path / ".parts").iterdir()}
+    assert stores == {f"duffing_c-{before[0]}": 6, f"duffing_c-{sweep.key()}": 6}  # all 6 points computed again
+    pd.testing.assert_frame_equal(old, new)  # the same code: the same table
+
+
 def test_sidecar_contents(duffing, tmp_path):
     frame = pd.DataFrame({"a": [1.0, 2.0]})
     path = write_table(frame, tmp_path / "t.csv", model=duffing, params={"c": 0.1}, protocol={"periods": 3})
