@@ -20,8 +20,9 @@ from .constants import HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDIN
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
 JUMP_MERGE_HZ = 0.025
-#: A label without a period is fragile when lambda_1 lies within this many standard errors of
-#: the chaos threshold (3 standard errors). Chosen on one measurement: the half-car's Figs. 5,
+#: A chaotic label is fragile when lambda_1 lies less than this many standard errors above the
+#: chaos threshold (3 standard errors); only chaotic labels enter the claims' rules as evidence.
+#: Chosen on one measurement: the half-car's Figs. 5,
 #: 6(a) and 6(b) lines at f = 3.6 Hz (757 alphas), each point run again from a start displaced by
 #: 1e-8 (`halfcar chaos-map --second-start 1e-8`). Of the 217 chaotic labels of the run from rest
 #: with no period in either run and not flagged ``start_sensitive``, 22 were not chaotic in the
@@ -30,7 +31,10 @@ JUMP_MERGE_HZ = 0.025
 #: error was 1.6-2x the first's. Catching those would take 6.5 errors and mark 197 of the 217.
 FRAGILE_STDERRS = 2.5
 #: The same in words, for the claims' texts.
-FRAGILE_RULE = f"no period and lambda_1 within {FRAGILE_STDERRS:g} standard errors of the 3-standard-error threshold"
+FRAGILE_RULE = (
+    f"lambda_1 less than {FRAGILE_STDERRS:g} standard errors above the 3-standard-error threshold, "
+    "where a start displaced by 1e-8 may flip the label"
+)
 
 
 @dataclass
@@ -310,17 +314,17 @@ def _periodic(label: str) -> bool:
 
 
 def _fragile_mask(per_value: pd.DataFrame) -> np.ndarray:
-    """Per value: no period, and lambda_1 within :data:`FRAGILE_STDERRS` standard errors of the chaos
-    threshold (3 standard errors)."""
+    """Per value: chaotic, with lambda_1 less than :data:`FRAGILE_STDERRS` standard errors above the
+    chaos threshold (3 standard errors)."""
     if "lambda1" not in per_value or "lambda1_stderr" not in per_value:
         return np.zeros(len(per_value), dtype=bool)
-    no_period = ~per_value["motion"].astype(str).map(_periodic)
-    distance = (per_value["lambda1"] - 3 * per_value["lambda1_stderr"]).abs()
-    return (no_period & (distance < FRAGILE_STDERRS * per_value["lambda1_stderr"])).to_numpy()
+    chaotic = per_value["motion"].astype(str) == "chaotic"
+    above = per_value["lambda1"] - 3 * per_value["lambda1_stderr"]
+    return (chaotic & (above < FRAGILE_STDERRS * per_value["lambda1_stderr"])).to_numpy()
 
 
 def _fragile(per_value: pd.DataFrame) -> str:
-    return f"{_count(int(_fragile_mask(per_value).sum()), 'label')} fragile: {FRAGILE_RULE}"
+    return f"{int(_fragile_mask(per_value).sum())} of them fragile: {FRAGILE_RULE}"
 
 
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
@@ -356,7 +360,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     step = _step(values) if len(values) > 1 else math.nan
     chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
     periodic = [v for v, m in zip(values, motion) if _periodic(m)]
-    counts = f"{len(chaotic)} of {len(motion)} values chaotic, {len(periodic)} periodic ({_fragile(per_value)})"
+    counts = f"{len(chaotic)} of {len(motion)} values chaotic ({_fragile(per_value)}), {len(periodic)} periodic"
     aside = (
         f"; {_count(len(fragile_pairs), 'more pair')} on a fragile chaotic label, e.g. "
         f"{fragile_pairs[0][0]:.0f} -> {fragile_pairs[0][1]:.0f} kg/s"
@@ -368,8 +372,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     elif fragile_pairs:
         ours = f"{counts}; periodic next to chaotic only where the chaotic label is fragile: {_count(len(fragile_pairs), 'pair')}, e.g. {fragile_pairs[0][0]:.0f} -> {fragile_pairs[0][1]:.0f} kg/s"
     elif chaotic and periodic:
-        gap = min(abs(a - b) for a in chaotic for b in periodic)
-        ours = f"{counts}; no periodic value next to a chaotic one: the nearest are {gap:.0f} kg/s ({gap / step:.0f} steps) apart, with values neither periodic nor chaotic between"
+        ours = f"{counts}; no periodic value next to a chaotic one: {_nearest(per_value, fragile, step)}"
     else:
         ours = counts
     return Claim(
@@ -379,6 +382,19 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
         REPRODUCED if pairs else (PARTLY if chaotic and periodic else NOT),
         "reproduced if some pair of neighbouring values (one step of the diagram) is periodic (period-n) at one and chaotic at the other, "
         "the chaotic label not fragile; partly if the diagram holds both but never side by side, or only with a fragile chaotic label",
+    )
+
+
+def _nearest(per_value: pd.DataFrame, fragile: np.ndarray, step: float) -> str:
+    """The nearest chaotic and periodic values of a c_r2u sweep, in words."""
+    motion, values = per_value["motion"].tolist(), per_value["value"].to_numpy()
+    chaotic = [i for i, m in enumerate(motion) if m == "chaotic"]
+    periodic = [i for i, m in enumerate(motion) if _periodic(m)]
+    c, p = min(((c, p) for c in chaotic for p in periodic), key=lambda cp: abs(values[cp[0]] - values[cp[1]]))
+    gap = abs(values[c] - values[p])
+    return (
+        f"the nearest are {values[c]:.0f} (chaotic{', fragile' if fragile[c] else ''}) and {values[p]:.0f} kg/s "
+        f"({motion[p]}), {gap:.0f} kg/s ({gap / step:.0f} steps) apart, with values neither periodic nor chaotic between"
     )
 
 
@@ -501,32 +517,45 @@ def _range_finding(part: pd.DataFrame, where: str) -> tuple[str, str]:
     """One alpha range's verdict and its finding in words."""
     found = _windows_and_crises_in(part)
     ok = bool(found.chaotic) and bool(found.windows) and bool(found.crises)
-    shown = ", ".join(f"{w[0]} at {_degrees(part['value'].iloc[w[1]])} deg" for w in found.windows[:3])
     apart = [
-        _count(len(found.fragile_windows), "window") if found.fragile_windows else "",
-        _count(len(found.fragile_crises), "change") if found.fragile_crises else "",
+        f"{_count(len(found.fragile_windows), 'window')} ({_windows_shown(part, found.fragile_windows)})"
+        if found.fragile_windows
+        else "",
+        f"{_count(len(found.fragile_crises), 'change')} (at {_alphas_shown(found.fragile_crises)} deg)"
+        if found.fragile_crises
+        else "",
     ]
     finding = (
         f"{where} in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
         f"{_count(len(found.chaotic), 'chaotic value')} ({_fragile(part)}), "
         f"{_count(len(found.windows), 'periodic window')} inside the chaotic range"
-        + (f" ({shown})" if found.windows else "")
+        + (f" ({_windows_shown(part, found.windows)})" if found.windows else "")
         + f", {_count(len(found.crises), 'abrupt change')} of the attractor's size at chaotic values"
+        + (f" (at {_alphas_shown(found.crises)} deg)" if found.crises else "")
         + (
-            " (at "
-            + ", ".join(f"{round(c, 2):g}" for c in found.crises[:4])
-            + (", ..." if len(found.crises) > 4 else "")
-            + " deg)"
-            if found.crises
-            else ""
-        )
-        + (
-            f" (not counted, beside a fragile chaotic label: {' and '.join(a for a in apart if a)})"
+            f" [not counted, as the nearest chaotic value on a side is fragile: {' and '.join(a for a in apart if a)}]"
             if any(apart)
             else ""
         )
     )
     return (REPRODUCED if ok else (PARTLY if found.chaotic else NOT)), finding
+
+
+def _windows_shown(part: pd.DataFrame, windows: Sequence[tuple[str, int, int]], most: int = 3) -> str:
+    """Up to ``most`` windows as "period-18 at 320-320.25 deg", then "..."."""
+    values = part["value"]
+    shown = [
+        f"{label} at {_degrees(values.iloc[first])}"
+        + (f"-{_degrees(values.iloc[last])}" if last > first else "")
+        + " deg"
+        for label, first, last in windows[:most]
+    ]
+    return ", ".join(shown + (["..."] if len(windows) > most else []))
+
+
+def _alphas_shown(alphas: Sequence[float], most: int = 4) -> str:
+    """Up to ``most`` alphas [deg], then "..."."""
+    return ", ".join([f"{round(a, 2):g}" for a in alphas[:most]] + (["..."] if len(alphas) > most else []))
 
 
 def claim_windows_and_crises(
@@ -572,7 +601,7 @@ def claim_windows_and_crises(
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
         "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
         "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither; "
-        f"nor does a window or crisis beside a fragile chaotic label ({FRAGILE_RULE}), listed apart",
+        f"nor does a window whose nearest chaotic value on either side, or a crisis whose chaotic value, is fragile ({FRAGILE_RULE}): those are listed apart",
     )
 
 

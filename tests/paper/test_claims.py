@@ -87,9 +87,17 @@ def test_damping_sensitivity_rule():
     # neither periodic nor chaotic is not periodic: the change is there, but never one step apart
     gradual = r.claim_damping_sensitivity(per_value(["chaotic", unresolved, unresolved, "period-2"]))
     assert gradual.verdict == r.PARTLY
-    assert "nearest are 3000 kg/s (3 steps) apart" in gradual.ours
+    assert "nearest are 0 (chaotic) and 3000 kg/s (period-2), 3000 kg/s (3 steps) apart" in gradual.ours
     downward = per_value(["chaotic", unresolved, unresolved, "period-2"], values=np.linspace(3000, 0, 4))
-    assert "nearest are 3000 kg/s (3 steps) apart" in r.claim_damping_sensitivity(downward).ours
+    assert "nearest are 3000 (chaotic) and 0 kg/s (period-2), 3000 kg/s (3 steps) apart" in (
+        r.claim_damping_sensitivity(downward).ours
+    )
+    fragile_end = per_value(["chaotic", unresolved, "period-2", unresolved, "chaotic"]).assign(
+        lambda1=[0.5, 0, 0, 0, 0.9],
+        lambda1_stderr=0.1,  # 0.5: 2 errors above the threshold, 0.9: 6
+    )
+    nearest = r.claim_damping_sensitivity(fragile_end).ours  # 0 and 3000 are as near; the first is named
+    assert "nearest are 0 (chaotic, fragile) and 1500 kg/s (period-2), 1500 kg/s (2 steps) apart" in nearest
     assert r.claim_damping_sensitivity(per_value(["chaotic", unresolved, "chaotic", unresolved])).verdict == r.NOT
     assert r.claim_damping_sensitivity(per_value(["chaotic"] * 4)).verdict == r.NOT
     assert r.claim_damping_sensitivity(per_value(["period-2", "failed", "chaotic", "period-2"])).verdict == r.REPRODUCED
@@ -135,7 +143,7 @@ def test_a_window_through_its_doublings_is_one_window_and_a_failed_value_is_no_c
     spreads = np.ones(len(alpha))
     spreads[17] = np.nan  # a failed value has no section
     first, second = r.claim_windows_and_crises([per_value(motions, spreads, alpha)]).ours.split("; ")
-    assert "1 periodic window inside the chaotic range (period-4/2 at 20 deg), 0 abrupt changes" in first
+    assert "1 periodic window inside the chaotic range (period-4/2 at 20-25 deg), 0 abrupt changes" in first
     assert "0 abrupt changes" in second
 
 
@@ -229,14 +237,15 @@ def test_report_is_self_contained_and_loads_in_a_browser(tmp_path):
     assert broken is not None and broken["images"] == 1 and broken["broken"] == 1
 
 
-def test_a_label_within_2_5_standard_errors_of_the_chaos_threshold_is_counted_fragile():
-    motions = ["chaotic", "quasi-periodic or long period", "chaotic", "chaotic", "quasi-periodic or long period"]
-    table = per_value([*motions, "period-2"]).assign(
-        lambda1=[0.54, 0.06, 0.56, 0.70, 0.04, 0.30],  # threshold 3 x 0.1 = 0.3: 0.54 and 0.06 are within 0.25 of it
-        lambda1_stderr=0.1,  # 0.56, 0.70 (above) and 0.04 (below) are not; the period-2 value has a period
+def test_a_chaotic_label_less_than_2_5_standard_errors_above_the_chaos_threshold_is_counted_fragile():
+    motions = ["chaotic", "chaotic", "chaotic", "chaotic", "quasi-periodic or long period", "period-2"]
+    table = per_value(motions).assign(
+        lambda1=[0.31, 0.54, 0.56, 0.70, 0.25, 0.30],  # threshold 3 x 0.1 = 0.3: 0.31 and 0.54 are within 0.25 above it
+        lambda1_stderr=0.1,  # 0.56 and 0.70 are not; the quasi-periodic and period-2 values are not chaotic
     )
     assert (
-        "(2 labels fragile: no period and lambda_1 within 2.5 standard errors of the 3-standard-error threshold"
+        "4 of 6 values chaotic (2 of them fragile: lambda_1 less than 2.5 standard errors above the 3-standard-error "
+        "threshold, where a start displaced by 1e-8 may flip the label), 1 periodic"
         in r.claim_damping_sensitivity(table).ours
     )
 
@@ -285,11 +294,15 @@ def test_a_window_or_crisis_beside_a_fragile_chaotic_label_is_listed_apart():
     assert claim.verdict == r.PARTLY
     first, second = claim.ours.split("; ")
     assert "0 periodic windows inside the chaotic range" in first
-    assert first.endswith("(not counted, beside a fragile chaotic label: 1 window)")
+    assert first.endswith(
+        "[not counted, as the nearest chaotic value on a side is fragile: 1 window (period-3 at 10 deg)]"
+    )
     assert "1 periodic window inside the chaotic range (period-3 at 300 deg), 0 abrupt changes" in second
-    assert second.endswith("(not counted, beside a fragile chaotic label: 1 change)")
+    assert second.endswith("[not counted, as the nearest chaotic value on a side is fragile: 1 change (at 295 deg)]")
     lam = np.full(len(alpha), 0.5)
     lam[1] = 0.165  # the window's left neighbour; the first range's crisis is at the robust row 0
     first = r.claim_windows_and_crises([robust.assign(lambda1=lam)]).ours.split("; ")[0]
     assert "0 periodic windows inside the chaotic range, 1 abrupt change of the attractor's size" in first
-    assert first.endswith("(not counted, beside a fragile chaotic label: 1 window)")
+    assert first.endswith(
+        "[not counted, as the nearest chaotic value on a side is fragile: 1 window (period-3 at 10 deg)]"
+    )
