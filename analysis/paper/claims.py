@@ -16,10 +16,13 @@ import numpy as np
 import pandas as pd
 
 from ..studies.frequency_response import jump_columns
-from .constants import HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDINATE
+from .constants import FIG3_RANGE, HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDINATE
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
 JUMP_MERGE_HZ = 0.025
+#: Where Fig. 3's up-sweep jumps are looked for [Hz]: above 1 Hz (:func:`jump_events`) to the
+#: sweep's end.
+JUMP_SPAN_HZ = (1.0, FIG3_RANGE[1])
 #: A chaotic label is fragile when lambda_1 lies less than this many standard errors above the
 #: chaos threshold (3 standard errors); only chaotic labels enter the claims' rules as evidence.
 #: Chosen on one measurement: the half-car's Figs. 5,
@@ -124,8 +127,12 @@ def jump_events(
     return [float(np.mean(e)) for e in events]
 
 
-def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float) -> Claim:
+def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float, span: tuple[float, float] = JUMP_SPAN_HZ) -> Claim:
     """The paper's n-th jump of the up sweep (heave coordinates) against our n-th.
+
+    The nearest jump of any rank counts as "partly" only where the jumps are sparse: when they
+    lie within 0.3 Hz of more than half of ``span``, a frequency picked at random would find one
+    as near, and being near is no evidence (the contact model's 61 up-sweep jumps).
 
     Parameters
     ----------
@@ -135,6 +142,8 @@ def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float) -> Claim:
         Which jump (1: the first).
     expected : float
         The paper's frequency [Hz].
+    span : tuple of float, optional
+        The frequencies [Hz] over which the jumps are looked for.
 
     Returns
     -------
@@ -144,18 +153,33 @@ def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float) -> Claim:
     events = jump_events(jumps, "up", HEAVE_COORDINATES)
     ours = events[ordinal - 1] if len(events) >= ordinal else math.nan
     nearest = min(events, key=lambda f: abs(f - expected)) if events else math.nan
+    covered = _covered_fraction(events, span, 0.3)
     verdict = by_distance(abs(ours - expected), 0.1, 0.3)
-    if verdict == NOT and abs(nearest - expected) <= 0.3:
+    if verdict == NOT and abs(nearest - expected) <= 0.3 and covered <= 0.5:
         verdict = PARTLY
     word = {1: "first", 2: "second"}.get(ordinal, f"{ordinal}th")
+    dense = (
+        f", not counted: the jumps lie within 0.3 Hz of {covered:.0%} of {span[0]:g}-{span[1]:g} Hz"
+        if covered > 0.5
+        else ""
+    )
     return Claim(
         f"Fig. 3: {word} jump (f increasing)",
         f'"the {word} jump is observed at f = {expected} Hz"',
-        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; nearest: {nearest:.2f} Hz"
-        + f" ({_jump_list(events)})",
+        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; the jump nearest the paper's "
+        f"{expected:g} Hz: {nearest:.2f} Hz{dense} ({_jump_list(events)})",
         verdict,
-        "reproduced if our jump of the same rank is within 0.1 Hz, partly if it or the nearest jump is within 0.3 Hz",
+        "reproduced if our jump of the same rank is within 0.1 Hz, partly if it or the nearest jump is within 0.3 Hz "
+        f"(the nearest only where the jumps lie within 0.3 Hz of at most half of {span[0]:g}-{span[1]:g} Hz)",
     )
+
+
+def _covered_fraction(events: Sequence[float], span: tuple[float, float], within: float) -> float:
+    """The fraction of ``span`` that lies within ``within`` of some event."""
+    grid = np.linspace(span[0], span[1], 5001)
+    if not len(events):
+        return 0.0
+    return float(np.mean(np.min(np.abs(grid[:, None] - np.asarray(events)[None, :]), axis=1) <= within))
 
 
 def _jump_list(events: list[float], shown: int = 8) -> str:
@@ -219,7 +243,7 @@ def claim_unstable_region(
     return Claim(
         "Fig. 3: unstable region",
         f'"the responses of the system have instability region as {expected[0]} < f < {expected[1]} Hz"',
-        f"up and down sweeps differ, or jump, between {lo:.2f} and {hi:.2f} Hz (overlap with the paper's interval {overlap:.0%})",
+        f"up and down sweeps differ, or jump, between {lo:.2f} and {hi:.2f} Hz (intersection over union with the paper's interval: {overlap:.0%})",
         verdict,
         "reproduced if both ends are within 0.2 Hz; partly if the intervals overlap by half their union or more",
     )

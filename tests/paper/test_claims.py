@@ -28,6 +28,21 @@ def test_jump_rule_finds_a_jump_that_is_there_and_not_one_that_is_not():
     assert r.claim_jump(jumps_at(3.85), 1, 3.6).verdict == r.PARTLY  # 0.25 Hz off
     assert r.claim_jump(jumps_at(2.2), 1, 3.6).verdict == r.NOT
     assert r.claim_jump(jumps_at(), 1, 3.6).verdict == r.NOT  # no jump at all
+    assert r.claim_jump(jumps_at(2.0, 4.5), 2, 3.6).verdict == r.NOT  # the second 0.9 Hz off, the first 1.6
+    assert r.claim_jump(jumps_at(2.0, 3.8), 1, 3.6).verdict == r.PARTLY  # the second, the nearest, 0.2 Hz off
+
+
+def test_the_nearest_jump_is_no_evidence_where_the_jumps_lie_near_most_frequencies():
+    """Jumps every 0.5 Hz lie within 0.3 Hz of all of 1-6 Hz: the nearest is near any target."""
+    dense = jumps_at(*np.arange(1.2, 6.0, 0.5))  # 1.2, 1.7, ..., 5.7: within 0.3 Hz of all of 1-6 Hz
+    claim = r.claim_jump(dense, 2, 3.75)  # the second, 1.7, is 2 Hz off; the nearest, 3.7, 0.05
+    assert claim.verdict == r.NOT
+    assert (
+        "the jump nearest the paper's 3.75 Hz: 3.70 Hz, not counted: the jumps lie within 0.3 Hz of 100% of 1-6 Hz"
+        in (claim.ours)
+    )
+    sparse = jumps_at(1.2, 3.7, 5.7)  # within 0.3 Hz of 0.5 + 0.6 + 0.6 of the 5 Hz: 34 %
+    assert r.claim_jump(sparse, 1, 3.9).verdict == r.PARTLY  # the first, 1.2, is 2.7 Hz off; the nearest, 3.7, 0.2
 
 
 def response(diff_between):
