@@ -623,7 +623,7 @@ def claim_windows_and_crises(
         "; ".join(findings),
         max(verdicts, key=order.index),
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
-        "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
+        "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent, the largest max - min of any state component over the kept strobe states, each in its own unit, changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
         "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither; "
         f"nor does a window whose nearest chaotic value on either side, or a crisis whose chaotic value, is fragile ({FRAGILE_RULE}): those are listed apart",
     )
