@@ -319,7 +319,7 @@ def claim_strange_attractor(spectrum: pd.DataFrame) -> Claim:
         '"Fig. 8 shows that the strange attractors exist."',
         f"Kaplan-Yorke dimension {ky_flow:.2f} (flow), {ky_flow - 1:.2f} for the Poincare map; lambda_1 = {lam:+.3f} 1/s",
         REPRODUCED if lam > 0 and ky_flow - 1 > 1 else NOT,
-        "reproduced if lambda_1 > 0 and the Poincare map's Kaplan-Yorke dimension exceeds 1 (a fractal, not a curve)",
+        "reproduced if lambda_1 > 0 and the Poincare map's Kaplan-Yorke dimension exceeds 1 (more than a curve, which a torus would leave; with lambda_1 > 0, a chaotic attractor)",
     )
 
 
