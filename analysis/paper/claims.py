@@ -23,6 +23,8 @@ JUMP_MERGE_HZ = 0.025
 #: Where Fig. 3's up-sweep jumps are looked for [Hz]: above 1 Hz (:func:`jump_events`) to the
 #: sweep's end.
 JUMP_SPAN_HZ = (1.0, FIG3_RANGE[1])
+#: How far from the paper's jump frequency [Hz] the density of our jumps is judged.
+JUMP_WINDOW_HZ = 1.0
 #: A chaotic label is fragile when lambda_1 lies less than this many standard errors above the
 #: chaos threshold (3 standard errors); only chaotic labels enter the claims' rules as evidence.
 #: Chosen on one measurement: the half-car's Figs. 5,
@@ -130,9 +132,10 @@ def jump_events(
 def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float, span: tuple[float, float] = JUMP_SPAN_HZ) -> Claim:
     """The paper's n-th jump of the up sweep (heave coordinates) against our n-th.
 
-    The nearest jump of any rank counts as "partly" only where the jumps are sparse: when they
-    lie within 0.3 Hz of more than half of ``span``, a frequency picked at random would find one
-    as near, and being near is no evidence (the contact model's 61 up-sweep jumps).
+    The nearest jump of any rank counts as "partly" only where the jumps are sparse near the
+    paper's frequency: when they lie within 0.3 Hz of more than half of the frequencies within
+    :data:`JUMP_WINDOW_HZ` of it, a frequency picked there at random is more likely than not to
+    have one as near, and being near is no evidence (the contact model's 61 up-sweep jumps).
 
     Parameters
     ----------
@@ -143,7 +146,8 @@ def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float, span: tuple[f
     expected : float
         The paper's frequency [Hz].
     span : tuple of float, optional
-        The frequencies [Hz] over which the jumps are looked for.
+        The frequencies [Hz] over which the jumps are looked for; the window around ``expected``
+        is cut to it.
 
     Returns
     -------
@@ -153,32 +157,40 @@ def claim_jump(jumps: pd.DataFrame, ordinal: int, expected: float, span: tuple[f
     events = jump_events(jumps, "up", HEAVE_COORDINATES)
     ours = events[ordinal - 1] if len(events) >= ordinal else math.nan
     nearest = min(events, key=lambda f: abs(f - expected)) if events else math.nan
-    covered = _covered_fraction(events, span, 0.3)
+    window = (max(span[0], expected - JUMP_WINDOW_HZ), min(span[1], expected + JUMP_WINDOW_HZ))
+    covered = _covered_fraction(events, window, 0.3)
     verdict = by_distance(abs(ours - expected), 0.1, 0.3)
-    if verdict == NOT and abs(nearest - expected) <= 0.3 and covered <= 0.5:
+    by_nearest = verdict == NOT and abs(nearest - expected) <= 0.3
+    if by_nearest and covered <= 0.5:
         verdict = PARTLY
     word = {1: "first", 2: "second"}.get(ordinal, f"{ordinal}th")
     dense = (
-        f", not counted: the jumps lie within 0.3 Hz of {covered:.0%} of {span[0]:g}-{span[1]:g} Hz"
-        if covered > 0.5
+        f", not counted: the jumps lie within 0.3 Hz of {covered:.0%} of {window[0]:g}-{window[1]:g} Hz"
+        if by_nearest and covered > 0.5
         else ""
+    )
+    found = (
+        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; the jump nearest the paper's "
+        f"{expected:g} Hz: {nearest:.2f} Hz{dense} ({_jump_list(events)})"
+        if events
+        else "no up-sweep jump of the heave coordinates above 1 Hz"
     )
     return Claim(
         f"Fig. 3: {word} jump (f increasing)",
         f'"the {word} jump is observed at f = {expected} Hz"',
-        f"our {word} up-sweep jump of the heave coordinates: {ours:.2f} Hz; the jump nearest the paper's "
-        f"{expected:g} Hz: {nearest:.2f} Hz{dense} ({_jump_list(events)})",
+        found,
         verdict,
         "reproduced if our jump of the same rank is within 0.1 Hz, partly if it or the nearest jump is within 0.3 Hz "
-        f"(the nearest only where the jumps lie within 0.3 Hz of at most half of {span[0]:g}-{span[1]:g} Hz)",
+        f"(the nearest only where the jumps lie within 0.3 Hz of at most half of the frequencies within "
+        f"{JUMP_WINDOW_HZ:g} Hz of the paper's)",
     )
 
 
 def _covered_fraction(events: Sequence[float], span: tuple[float, float], within: float) -> float:
-    """The fraction of ``span`` that lies within ``within`` of some event."""
-    grid = np.linspace(span[0], span[1], 5001)
+    """The fraction of ``span`` that lies within ``within`` of some event (0 without events)."""
     if not len(events):
         return 0.0
+    grid = np.linspace(span[0], span[1], 5001)
     return float(np.mean(np.min(np.abs(grid[:, None] - np.asarray(events)[None, :]), axis=1) <= within))
 
 
@@ -319,7 +331,7 @@ def claim_strange_attractor(spectrum: pd.DataFrame) -> Claim:
         '"Fig. 8 shows that the strange attractors exist."',
         f"Kaplan-Yorke dimension {ky_flow:.2f} (flow), {ky_flow - 1:.2f} for the Poincare map; lambda_1 = {lam:+.3f} 1/s",
         REPRODUCED if lam > 0 and ky_flow - 1 > 1 else NOT,
-        "reproduced if lambda_1 > 0 and the Poincare map's Kaplan-Yorke dimension exceeds 1 (more than a curve, which a torus would leave; with lambda_1 > 0, a chaotic attractor)",
+        "reproduced if lambda_1 > 0 and the Poincare map's Kaplan-Yorke dimension exceeds 1 (more than the closed curve that a quasi-periodic 2-torus leaves)",
     )
 
 
@@ -348,7 +360,10 @@ def _fragile_mask(per_value: pd.DataFrame) -> np.ndarray:
 
 
 def _fragile(per_value: pd.DataFrame) -> str:
-    return f"{int(_fragile_mask(per_value).sum())} of them fragile: {FRAGILE_RULE}"
+    """How many of the chaotic labels are fragile, and the rule (empty without chaotic labels)."""
+    if not (per_value["motion"].astype(str) == "chaotic").any():
+        return ""
+    return f" ({int(_fragile_mask(per_value).sum())} of them fragile: {FRAGILE_RULE})"
 
 
 def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
@@ -357,8 +372,8 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     A value labelled neither periodic nor chaotic (no period found, and lambda_1 not above three
     standard errors) is not evidence of periodic motion: on a 250-period window such labels
     sit among chaotic values with lambda_1 of +0.15 1/s and more, so the rule wants a period-n
-    value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 within
-    :data:`FRAGILE_STDERRS` standard errors of the threshold) evidence of chaos: a run from a
+    value next to a chaotic one. Nor is a fragile chaotic label (lambda_1 less than
+    :data:`FRAGILE_STDERRS` standard errors above the threshold) evidence of chaos: a run from a
     start displaced by 1e-8 may flip it, so a pair whose chaotic value is fragile is counted apart.
 
     Parameters
@@ -384,7 +399,7 @@ def claim_damping_sensitivity(per_value: pd.DataFrame) -> Claim:
     step = _step(values) if len(values) > 1 else math.nan
     chaotic = [v for v, m in zip(values, motion) if m == "chaotic"]
     periodic = [v for v, m in zip(values, motion) if _periodic(m)]
-    counts = f"{len(chaotic)} of {len(motion)} values chaotic ({_fragile(per_value)}), {len(periodic)} periodic"
+    counts = f"{len(chaotic)} of {len(motion)} values chaotic{_fragile(per_value)}, {len(periodic)} periodic"
     aside = (
         f"; {_count(len(fragile_pairs), 'more pair')} on a fragile chaotic label, e.g. "
         f"{fragile_pairs[0][0]:.0f} -> {fragile_pairs[0][1]:.0f} kg/s"
@@ -505,7 +520,7 @@ def _windows_and_crises_in(part: pd.DataFrame) -> _WindowsAndCrises:
 
     A window is a stretch of consecutive periodic values (its periods listed, e.g. a window
     through its period doublings) between chaotic values. A crisis is a change of the section's
-    extent by more than 2x between neighbouring values, one chaotic and neither periodic (a
+    extent by more than 2x between neighbouring values, one chaotic and neither periodic nor failed (a
     window's edges are the window's, not a crisis). A value whose pitch lies outside that of
     its chaotic neighbours is a coexisting attractor the run from rest landed on: neither a
     window of the chaotic attractor nor a change of its size. A window whose nearest chaotic
@@ -551,13 +566,13 @@ def _range_finding(part: pd.DataFrame, where: str) -> tuple[str, str]:
     ]
     finding = (
         f"{where} in {_degrees(_step(part['value'].to_numpy()))} deg steps: "
-        f"{_count(len(found.chaotic), 'chaotic value')} ({_fragile(part)}), "
+        f"{_count(len(found.chaotic), 'chaotic value')}{_fragile(part)}, "
         f"{_count(len(found.windows), 'periodic window')} inside the chaotic range"
         + (f" ({_windows_shown(part, found.windows)})" if found.windows else "")
         + f", {_count(len(found.crises), 'abrupt change')} of the attractor's size at chaotic values"
         + (f" (at {_alphas_shown(found.crises)} deg)" if found.crises else "")
         + (
-            f" [not counted, as the nearest chaotic value on a side is fragile: {' and '.join(a for a in apart if a)}]"
+            f" [not counted, resting on a fragile chaotic value: {' and '.join(a for a in apart if a)}]"
             if any(apart)
             else ""
         )
@@ -623,7 +638,7 @@ def claim_windows_and_crises(
         "; ".join(findings),
         max(verdicts, key=order.index),
         "each range read from the finest alpha sweep that spans it (Fig. 6's enlargement, else Fig. 5); "
-        "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent, the largest max - min of any state component over the kept strobe states, each in its own unit, changes by more than 2x between neighbouring values, one chaotic and neither periodic); "
+        "reproduced if each range holds chaotic values, a periodic window (consecutive periodic values) between chaotic ones, and a crisis (the section's extent, the largest max - min of any state component over the kept strobe states, each in its own unit, changes by more than 2x between neighbouring values, one chaotic and neither periodic nor failed); "
         "a value whose pitch lies outside that of its chaotic neighbours is a coexisting attractor the run landed on and counts as neither; "
         f"nor does a window whose nearest chaotic value on either side, or a crisis whose chaotic value, is fragile ({FRAGILE_RULE}): those are listed apart",
     )

@@ -32,17 +32,22 @@ def test_jump_rule_finds_a_jump_that_is_there_and_not_one_that_is_not():
     assert r.claim_jump(jumps_at(2.0, 3.8), 1, 3.6).verdict == r.PARTLY  # the second, the nearest, 0.2 Hz off
 
 
-def test_the_nearest_jump_is_no_evidence_where_the_jumps_lie_near_most_frequencies():
-    """Jumps every 0.5 Hz lie within 0.3 Hz of all of 1-6 Hz: the nearest is near any target."""
-    dense = jumps_at(*np.arange(1.2, 6.0, 0.5))  # 1.2, 1.7, ..., 5.7: within 0.3 Hz of all of 1-6 Hz
+def test_the_nearest_jump_is_no_evidence_where_the_jumps_lie_near_most_frequencies_around_the_paper_s():
+    """Within 1 Hz of the paper's frequency, jumps every 0.5 Hz lie within 0.3 Hz of every frequency:
+    the nearest is near any target; the nearest counts where they cover at most half of the window."""
+    dense = jumps_at(*np.arange(1.2, 6.0, 0.5))  # 1.2, 1.7, ..., 5.7
     claim = r.claim_jump(dense, 2, 3.75)  # the second, 1.7, is 2 Hz off; the nearest, 3.7, 0.05
     assert claim.verdict == r.NOT
-    assert (
-        "the jump nearest the paper's 3.75 Hz: 3.70 Hz, not counted: the jumps lie within 0.3 Hz of 100% of 1-6 Hz"
-        in (claim.ours)
-    )
-    sparse = jumps_at(1.2, 3.7, 5.7)  # within 0.3 Hz of 0.5 + 0.6 + 0.6 of the 5 Hz: 34 %
-    assert r.claim_jump(sparse, 1, 3.9).verdict == r.PARTLY  # the first, 1.2, is 2.7 Hz off; the nearest, 3.7, 0.2
+    assert "3.75 Hz: 3.70 Hz, not counted: the jumps lie within 0.3 Hz of 100% of 2.75-4.75 Hz" in claim.ours
+    # 1.2 Hz is the first, 2.7 Hz from 3.9; the nearest is 3.7, 0.2 Hz off, and 2.9-4.9 Hz is covered by
+    assert r.claim_jump(jumps_at(1.2, 3.7), 1, 3.9).verdict == r.PARTLY  # 3.4-4.0: 30 %
+    assert r.claim_jump(jumps_at(1.2, 3.7, 4.0), 1, 3.9).verdict == r.PARTLY  # 3.4-4.3: 45 %
+    denser = r.claim_jump(jumps_at(1.2, 3.7, 4.3), 1, 3.9)  # 3.4-4.6: 60 %
+    assert denser.verdict == r.NOT and "not counted: the jumps lie within 0.3 Hz of 60% of 2.9-4.9 Hz" in denser.ours
+    by_rank = r.claim_jump(dense, 1, 1.35)  # the first, 1.2, is 0.15 Hz off: partly by its rank, density aside
+    assert by_rank.verdict == r.PARTLY and "not counted" not in by_rank.ours
+    none = r.claim_jump(jumps_at(), 1, 3.6)
+    assert none.verdict == r.NOT and none.ours == "no up-sweep jump of the heave coordinates above 1 Hz"
 
 
 def response(diff_between):
@@ -148,6 +153,16 @@ def test_a_periodic_value_outside_its_chaotic_neighbours_is_neither_a_window_nor
     landed = r.claim_windows_and_crises([per_value(motions, spreads, alpha, pitch)])
     assert landed.verdict == r.PARTLY
     assert landed.ours.count("0 periodic windows inside the chaotic range") == 2
+
+
+def test_more_than_three_windows_are_shown_as_three_and_an_ellipsis():
+    alpha = np.radians(np.arange(0, 61, 5))
+    motions = ["chaotic", "period-3"] * 4 + ["chaotic"] * 5  # windows at 5, 15, 25 and 35 deg
+    first = r.claim_windows_and_crises([per_value(motions, None, alpha)]).ours.split("; ")[0]
+    assert (
+        "4 periodic windows inside the chaotic range (period-3 at 5 deg, period-3 at 15 deg, period-3 at 25 deg, ...)"
+        in first
+    )
 
 
 def test_a_window_through_its_doublings_is_one_window_and_a_failed_value_is_no_crisis():
@@ -309,15 +324,11 @@ def test_a_window_or_crisis_beside_a_fragile_chaotic_label_is_listed_apart():
     assert claim.verdict == r.PARTLY
     first, second = claim.ours.split("; ")
     assert "0 periodic windows inside the chaotic range" in first
-    assert first.endswith(
-        "[not counted, as the nearest chaotic value on a side is fragile: 1 window (period-3 at 10 deg)]"
-    )
+    assert first.endswith("[not counted, resting on a fragile chaotic value: 1 window (period-3 at 10 deg)]")
     assert "1 periodic window inside the chaotic range (period-3 at 300 deg), 0 abrupt changes" in second
-    assert second.endswith("[not counted, as the nearest chaotic value on a side is fragile: 1 change (at 295 deg)]")
+    assert second.endswith("[not counted, resting on a fragile chaotic value: 1 change (at 295 deg)]")
     lam = np.full(len(alpha), 0.5)
     lam[1] = 0.165  # the window's left neighbour; the first range's crisis is at the robust row 0
     first = r.claim_windows_and_crises([robust.assign(lambda1=lam)]).ours.split("; ")[0]
     assert "0 periodic windows inside the chaotic range, 1 abrupt change of the attractor's size" in first
-    assert first.endswith(
-        "[not counted, as the nearest chaotic value on a side is fragile: 1 window (period-3 at 10 deg)]"
-    )
+    assert first.endswith("[not counted, resting on a fragile chaotic value: 1 window (period-3 at 10 deg)]")
