@@ -453,17 +453,20 @@ def chaos_map_figure(
     _draw_marks(ax, marks, sx, sy)
     if marks or len(failed) or len(flagged):
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
-    if len(xs) == 1:
-        ax.set_xticks(xs * sx)
-    if len(ys) == 1:
-        ax.set_yticks(ys * sy)
-    ax.set_xlabel(label(x, "deg" if x_degrees else model.parameter(x).unit))
-    ax.set_ylabel(label(y, "deg" if y_degrees else model.parameter(y).unit))
+    for axis, name, values, degrees in ((ax.xaxis, x, xs * sx, x_degrees), (ax.yaxis, y, ys * sy, y_degrees)):
+        _label_axis(axis, model, name, values, degrees)
     ax.set_title(
         title or f"Largest Lyapunov exponent over ({x}, {y}); numbers: the period of a periodic attractor",
         fontsize=11,
     )
     return save(fig, stem)
+
+
+def _label_axis(axis: Any, model: Model, name: str, values: np.ndarray, degrees: bool) -> None:
+    """The parameter's symbol and unit; an axis of one value carries that value as its one tick."""
+    if len(values) == 1:
+        axis.set_ticks(values)
+    axis.set_label_text(label(name, "deg" if degrees else model.parameter(name).unit))
 
 
 def _draw_second_start(
