@@ -36,6 +36,7 @@ from analysis.cli import main as cli_main
 from analysis.engine import build as build_module
 from analysis.engine.build import LockBusy, exclusive_lock
 from analysis.engine.integrate import IntegrationError, OutputTooLargeError
+from analysis.engine.lyapunov import lyapunov_spectrum
 from analysis.engine.model import Model
 from analysis.engine.sweeps import LOCK_NAME, PartStore, Sweep, run
 from analysis.engine.workers import process_pool
@@ -559,6 +560,21 @@ def test_samples_beyond_the_memory_budget_are_refused_before_allocating(monkeypa
     fits = float(str(caught.value).split("of at least ")[1].split(" s")[0])
     trajectory = simulate(model, None, 10.0, sample_dt=fits * 1.001)
     assert len(trajectory.t) * model.n_state * 8 <= 64 * 1024
+
+
+def test_a_spectrum_whose_qr_history_exceeds_the_budget_is_refused_before_its_transient(monkeypatch, duffing):
+    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "64K")
+    started = time.perf_counter()
+    with pytest.raises(OutputTooLargeError, match=r"n_periods=5000, qr_every=1: .* above the memory budget") as caught:
+        lyapunov_spectrum(duffing, None, n_transient_periods=10**6, n_periods=5000)  # a transient of seconds
+    assert time.perf_counter() - started < 1.0
+    fits = int(str(caught.value).split("At most ")[1].split(" periods")[0])
+    spectrum = lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits)
+    # the history actually held (the integrator's rows, then the running averages) is within the budget
+    assert len(spectrum.history) == fits and 2 * (fits + 16) * (1 + duffing.n_state) * 8 <= 64 * 1024
+    with pytest.raises(OutputTooLargeError):
+        lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits + 1)
+    assert len(lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=5000, qr_every=5).history) == 1000
 
 
 def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from .display import short_array, summary_html
-from .integrate import Tangent, initial_state, random_direction, run_segment
+from .integrate import OutputTooLargeError, Tangent, _gib, initial_state, memory_budget, random_direction, run_segment
 from .model import Model
 from .solver import Solver
 from .tables import COUNT, ERROR, INTEGRATED, Column, annotate
@@ -286,6 +286,26 @@ def _checked_protocol(
     return k
 
 
+#: Arrays of the QR history held at once: the C integrator's log, then the running averages.
+HISTORY_COPIES = 2
+
+
+def _check_history(n_periods: int, qr_every: int, k: int) -> int:
+    """The rows of the QR history, after refusing a history beyond :func:`~analysis.engine.integrate.memory_budget`."""
+    capacity = n_periods // qr_every + 16
+    row = (1 + k) * 8 * HISTORY_COPIES
+    budget = memory_budget()
+    if capacity * row > budget:
+        fits = max(1, budget // row - 16)
+        raise OutputTooLargeError(
+            f"n_periods={n_periods}, qr_every={qr_every}: the running exponents at each of the "
+            f"{capacity - 16} re-orthonormalisations would take {_gib(capacity * row)}, above the memory budget "
+            f"of {_gib(budget)} (HALFCAR_MEMORY_BUDGET). At most {fits * qr_every} periods fit at qr_every={qr_every}, "
+            "or re-orthonormalise less often (a larger qr_every), or raise HALFCAR_MEMORY_BUDGET"
+        )
+    return capacity
+
+
 def _running_averages(times: np.ndarray, logs: np.ndarray, t_start: float) -> pd.DataFrame:
     """The table of running exponent estimates ``log R / (t - t_start)`` at each QR, annotated."""
     k = logs.shape[1]
@@ -336,14 +356,24 @@ def lyapunov_spectrum(
     LyapunovSpectrum
         Exponents (nats/s, descending) with standard errors, the mean of trace J and the
         running averages at every QR (``history``).
+
+    Raises
+    ------
+    ValueError
+        A protocol value out of range, named.
+    OutputTooLargeError
+        When the running exponents at every QR would exceed the memory budget; raised before
+        the transient is integrated.
+    IntegrationError
+        When the integration fails (with ``t`` and the state).
     """
     n = model.n_state
     k = _checked_protocol(n_transient_periods, n_periods, qr_every, n_exponents, n)
+    capacity = _check_history(int(n_periods), int(qr_every), k)  # before the transient runs
     solver = Solver.of(solver)
     w, period, y, t, h = after_transient(model, params, y0, n_transient_periods, solver)
     t_start = t
     t_end = t_start + n_periods * period
-    capacity = n_periods // qr_every + 16
     tangent = Tangent(
         phi=np.ascontiguousarray(np.eye(n)[:, :k]),
         qr_t0=t_start,
