@@ -493,6 +493,9 @@ def continue_branch(
 ) -> Branch:
     """Follow the branch through ``orbit`` in ``param`` until it leaves ``bounds``.
 
+    A branch that leaves ``bounds`` ends with the orbit on the bound it crossed (found by
+    Newton at that value), so that its orbits all lie in the interval.
+
     Parameters
     ----------
     model, base
@@ -550,6 +553,8 @@ def continue_branch(
         reason = _why_it_ends(cont, branch, bounds, max(step, ds), solver)
         if reason:
             branch.end_reason = reason
+            if not bounds[0] <= new_orbit.value <= bounds[1]:
+                _end_on_bound(cont, branch, bounds)
             return branch
         step = min(step * 1.5, ds_max) if iterations <= 3 else (step * 0.6 if iterations >= 6 else step)
     branch.end_reason = f"reached {max_points} points"
@@ -566,6 +571,34 @@ def _why_it_ends(cont: _Continuer, branch: Branch, bounds: tuple[float, float], 
     if orbit.periods > 1 and _degenerate(cont.model, cont.base, param, orbit, solver=solver):
         return f"became the period-{orbit.periods // 2} orbit at {param} = {orbit.value:.6g}"
     return ""
+
+
+def _end_on_bound(cont: _Continuer, branch: Branch, bounds: tuple[float, float]) -> None:
+    """Replace the branch's last orbit, beyond ``bounds``, by the orbit on the bound it crossed.
+
+    Newton at the bound's value, from the state interpolated between the last two orbits. Where
+    it fails (a fold on the bound) the orbit beyond is dropped. Bifurcations located beyond the
+    bound are dropped too: the branch's table holds only what lies in the interval.
+    """
+    inside, outside = branch.orbits[-2], branch.orbits[-1]
+    bound = bounds[0] if outside.value < bounds[0] else bounds[1]
+    branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]
+    if inside.value == bound:  # it started on the bound and left at once
+        branch.orbits.pop()
+        return
+    share = (bound - inside.value) / (outside.value - inside.value)
+    guess = inside.y0 + share * (outside.y0 - inside.y0)
+    try:
+        end = solve_orbit(
+            cont.model, cont.params(bound), guess, cont.periods, param=cont.param, tol=cont.tol, solver=cont.solver
+        )
+        branch.orbits[-1] = end
+        branch.end_reason += f"; it ends on the bound, {cont.param} = {bound:.6g}"
+    except (ContinuationError, IntegrationError):
+        branch.orbits.pop()
+        branch.end_reason += (
+            f"; no orbit found on the bound {cont.param} = {bound:.6g}, so it ends at the last orbit inside"
+        )
 
 
 def _degenerate(

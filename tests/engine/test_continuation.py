@@ -57,6 +57,40 @@ def test_duffing_folds_match_harmonic_balance(duffing_branch):
     assert any(not o.stable for o in middle) and all(o.stable for o in branch.orbits if o.value < folds[0] - 0.01)
 
 
+def test_a_branch_that_leaves_its_bounds_ends_with_the_orbit_on_the_bound(duffing_branch):
+    """Every orbit lies in [0.8, 1.3]; the last one is at w = 1.3 exactly, and it is the periodic
+    attractor there (the only one beyond the upper fold): from rest, 300 periods reach it."""
+    model, branch = duffing_branch
+    values = [o.value for o in branch.orbits]
+    assert min(values) >= 0.8 and max(values) <= 1.3 and values[-1] == 1.3
+    assert "it ends on the bound, w = 1.3" in branch.end_reason
+    end = branch.orbits[-1]
+    attractor = poincare(model, model.params(DUFFING, w=1.3), 300, 1).y[-1]
+    assert np.max(np.abs(end.y0 - attractor)) < 1e-6 and end.stable
+    assert all(0.8 <= b.value <= 1.3 for b in branch.bifurcations)
+
+
+def test_a_branch_whose_orbit_on_the_bound_is_not_found_ends_at_its_last_orbit_inside(duffing_branch, monkeypatch):
+    from analysis.engine import continuation
+
+    model, whole = duffing_branch
+
+    def no_orbit(*args, **kwargs):
+        raise continuation.ContinuationError("no convergence")
+
+    start = whole.orbits[-5]  # a few orbits below w = 1.3, beyond the upper fold
+    monkeypatch.setattr(continuation, "solve_orbit", no_orbit)
+    branch = continue_branch(model, model.params(DUFFING, w=start.value), "w", start, bounds=(0.8, 1.3))
+    assert start.value < branch.orbits[-1].value < 1.3 and "no orbit found on the bound w = 1.3" in branch.end_reason
+
+
+def test_a_branch_started_on_its_bound_and_leaving_it_keeps_one_orbit(duffing_branch):
+    model, branch = duffing_branch
+    start = branch.orbits[0]  # at w = 0.8, the lower bound
+    down = continue_branch(model, model.params(DUFFING, w=0.8), "w", start, bounds=(0.8, 1.3), direction=-1.0)
+    assert [o.value for o in down.orbits] == [0.8] and down.end_reason.startswith("left the bounds")
+
+
 def slow_sweep(model, base, param, values, y0, periods=150):
     """Step the parameter, each step from the previous end state; max |position| over the last period
     (one column per coordinate)."""
