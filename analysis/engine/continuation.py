@@ -463,6 +463,7 @@ class _Continuer:
         if np.sign(t[-1]) != np.sign(direction):
             t = -t
         fresh.newton_iterations = orbit.newton_iterations
+        fresh.value = orbit.value  # exactly (z's scaled value need not round-trip)
         return _State(z, fresh, t, jac)
 
 
@@ -529,6 +530,8 @@ def continue_branch(
     lo, hi = bounds
     if not lo < hi:
         raise ValueError(f"bounds={bounds}: need lo < hi")
+    if not lo <= orbit.value <= hi:
+        raise ValueError(f"orbit at {param} = {orbit.value:.6g}: the start must lie within bounds={bounds}")
     s_y = np.maximum(orbit.amplitude, 1e-3)
     cont = _Continuer(model, base, param, orbit.periods, s_y, hi - lo, tol, solver)
     state = cont.start(orbit, direction)
@@ -542,7 +545,7 @@ def continue_branch(
             step *= 0.5
             if step < ds_min:
                 branch.end_reason = f"step size fell below {ds_min:g} at {param} = {state.orbit.value:.6g}"
-                return branch
+                return _within(branch, bounds)
             continue
         new_tangent = cont.tangent(jac, state.tangent)
         new_state = _State(z, new_orbit, new_tangent, jac)
@@ -555,9 +558,15 @@ def continue_branch(
             branch.end_reason = reason
             if not bounds[0] <= new_orbit.value <= bounds[1]:
                 _end_on_bound(cont, branch, bounds)
-            return branch
+            return _within(branch, bounds)
         step = min(step * 1.5, ds_max) if iterations <= 3 else (step * 0.6 if iterations >= 6 else step)
     branch.end_reason = f"reached {max_points} points"
+    return _within(branch, bounds)
+
+
+def _within(branch: Branch, bounds: tuple[float, float]) -> Branch:
+    """The branch without the bifurcations located beyond ``bounds`` (a step can pass over one)."""
+    branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]
     return branch
 
 
@@ -576,25 +585,34 @@ def _why_it_ends(cont: _Continuer, branch: Branch, bounds: tuple[float, float], 
 def _end_on_bound(cont: _Continuer, branch: Branch, bounds: tuple[float, float]) -> None:
     """Replace the branch's last orbit, beyond ``bounds``, by the orbit on the bound it crossed.
 
-    Newton at the bound's value, from the state interpolated between the last two orbits. Where
-    it fails (a fold on the bound) the orbit beyond is dropped. Bifurcations located beyond the
-    bound are dropped too: the branch's table holds only what lies in the interval.
+    Newton at the bound's value, from the state interpolated between the last orbit inside and
+    the next point of the path beyond the bound: the orbit beyond, or a fold located on the last
+    step (the path turned there, so the orbit beyond lies on the other sheet). An orbit found
+    farther from the last one inside than the orbit beyond is not the crossing; then, or where
+    Newton fails (a fold on the bound), the orbit beyond is dropped.
     """
     inside, outside = branch.orbits[-2], branch.orbits[-1]
     bound = bounds[0] if outside.value < bounds[0] else bounds[1]
-    branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]
-    if inside.value == bound:  # it started on the bound and left at once
+    if math.isclose(inside.value, bound, rel_tol=1e-12, abs_tol=1e-300):  # it started on the bound
         branch.orbits.pop()
         return
-    share = (bound - inside.value) / (outside.value - inside.value)
-    guess = inside.y0 + share * (outside.y0 - inside.y0)
+    beyond = [
+        b.orbit
+        for b in branch.bifurcations
+        if b.kind == "fold" and b.index == len(branch.orbits) - 2 and not bounds[0] <= b.value <= bounds[1]
+    ]
+    far = beyond[0] if beyond else outside
+    guess = inside.y0 + (bound - inside.value) / (far.value - inside.value) * (far.y0 - inside.y0)
     try:
         end = solve_orbit(
             cont.model, cont.params(bound), guess, cont.periods, param=cont.param, tol=cont.tol, solver=cont.solver
         )
+    except (ContinuationError, IntegrationError):
+        end = None
+    if end is not None and cont.distance(end, inside) <= cont.distance(far, inside):
         branch.orbits[-1] = end
         branch.end_reason += f"; it ends on the bound, {cont.param} = {bound:.6g}"
-    except (ContinuationError, IntegrationError):
+    else:
         branch.orbits.pop()
         branch.end_reason += (
             f"; no orbit found on the bound {cont.param} = {bound:.6g}, so it ends at the last orbit inside"

@@ -84,11 +84,43 @@ def test_a_branch_whose_orbit_on_the_bound_is_not_found_ends_at_its_last_orbit_i
     assert start.value < branch.orbits[-1].value < 1.3 and "no orbit found on the bound w = 1.3" in branch.end_reason
 
 
+def harmonic_balance_amplitudes(w, c, k1, k3, F):
+    """The amplitudes X of the first-order harmonic balance at w (the real roots of its cubic in X^2)."""
+    a = 0.75 * k3
+    coefficients = [a * a, 2 * a * (k1 - w * w), (k1 - w * w) ** 2 + (c * w) ** 2, -F * F]
+    return sorted(math.sqrt(r.real) for r in np.roots(coefficients) if abs(r.imag) < 1e-12 and r.real > 0)
+
+
+def test_a_branch_that_turns_at_a_fold_beyond_its_bound_ends_on_the_sheet_it_crossed(duffing_branch):
+    """The upper fold lies 3e-4 beyond the bound: the last step crosses the bound on the stable upper
+    sheet, turns at the fold and lands on the unstable middle sheet. The orbit on the bound is the
+    upper sheet's: stable, with the harmonic balance's largest amplitude there (to its 0.4 %)."""
+    model, whole = duffing_branch
+    fold = max(b.value for b in whole.bifurcations if b.kind == "fold")  # the upper of the two
+    bound = fold - 3e-4
+    branch = continue_branch(model, model.params(DUFFING, w=0.8), "w", whole.orbits[0], bounds=(0.8, bound))
+    end = branch.orbits[-1]
+    upper = max(harmonic_balance_amplitudes(bound, **DUFFING))
+    assert end.value == bound and end.stable and end.amplitude[0] == pytest.approx(upper, rel=0.01)
+    assert all(b.value <= bound for b in branch.bifurcations)
+
+
 def test_a_branch_started_on_its_bound_and_leaving_it_keeps_one_orbit(duffing_branch):
     model, branch = duffing_branch
     start = branch.orbits[0]  # at w = 0.8, the lower bound
     down = continue_branch(model, model.params(DUFFING, w=0.8), "w", start, bounds=(0.8, 1.3), direction=-1.0)
     assert [o.value for o in down.orbits] == [0.8] and down.end_reason.startswith("left the bounds")
+    # 0.7 / 0.6 * 0.6 is not 0.7 in floating point: the start keeps its value exactly
+    base = model.params(DUFFING, w=0.7)
+    seed = solve_orbit(model, base, poincare(model, base, 100, 1).y[-1], 1, param="w")
+    down = continue_branch(model, base, "w", seed, bounds=(0.7, 1.3), direction=-1.0)
+    assert [o.value for o in down.orbits] == [0.7]
+
+
+def test_a_start_outside_the_bounds_is_refused_by_name(duffing_branch):
+    model, branch = duffing_branch
+    with pytest.raises(ValueError, match=r"orbit at w = 0\.8: the start must lie within bounds=\(0\.9, 1\.3\)"):
+        continue_branch(model, model.params(DUFFING, w=0.8), "w", branch.orbits[0], bounds=(0.9, 1.3))
 
 
 def slow_sweep(model, base, param, values, y0, periods=150):
