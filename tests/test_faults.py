@@ -563,18 +563,28 @@ def test_samples_beyond_the_memory_budget_are_refused_before_allocating(monkeypa
 
 
 def test_a_spectrum_whose_qr_history_exceeds_the_budget_is_refused_before_its_transient(monkeypatch, duffing):
-    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "64K")
+    import tracemalloc
+
+    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")
     started = time.perf_counter()
-    with pytest.raises(OutputTooLargeError, match=r"n_periods=5000, qr_every=1: .* above the memory budget") as caught:
-        lyapunov_spectrum(duffing, None, n_transient_periods=10**6, n_periods=5000)  # a transient of seconds
+    with pytest.raises(OutputTooLargeError, match=r"n_periods=50000 \(--periods\), qr_every=1: .* memory budget"):
+        lyapunov_spectrum(duffing, None, n_transient_periods=10**6, n_periods=50_000)  # a transient of seconds
     assert time.perf_counter() - started < 1.0
+    with pytest.raises(OutputTooLargeError, match=r"n_periods=90000 .*qr_every=3") as caught:
+        lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=90_000, qr_every=3)
     fits = int(str(caught.value).split("At most ")[1].split(" periods")[0])
-    spectrum = lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits)
-    # the history actually held (the integrator's rows, then the running averages) is within the budget
-    assert len(spectrum.history) == fits and 2 * (fits + 16) * (1 + duffing.n_state) * 8 <= 64 * 1024
+    tracemalloc.start()
+    spectrum = lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits, qr_every=3)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert (
+        len(spectrum.history) == -(-fits // 3) and peak <= 2**20
+    )  # one QR per 3 periods and at the end; held within the budget
     with pytest.raises(OutputTooLargeError):
-        lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits + 1)
-    assert len(lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=5000, qr_every=5).history) == 1000
+        lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits + 1, qr_every=3)
+    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "512")
+    with pytest.raises(OutputTooLargeError, match="No spectrum fits"):
+        lyapunov_spectrum(duffing, None, n_periods=1)
 
 
 def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):

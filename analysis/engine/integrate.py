@@ -79,7 +79,7 @@ class OutputTooLargeError(ValueError):
 
 
 def memory_budget() -> int:
-    """Bytes one run may allocate for its samples: ``HALFCAR_MEMORY_BUDGET``, else 1 GiB.
+    """Bytes one run may allocate for its samples (or a spectrum's QR history): ``HALFCAR_MEMORY_BUDGET``, else 1 GiB.
 
     The budget stops a mistyped parameter or interval (``f = 1e6`` with the default sampling
     of 64 points per period, a ``dt`` of a nanosecond) from allocating tens of gigabytes and
