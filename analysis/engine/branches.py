@@ -161,10 +161,20 @@ def periodic_branches(
     list of (str, Branch)
         Labelled branches: ``P<m>-<i>+`` / ``-`` (period m, i-th such branch, the two
         directions from its seed) and ``P<2m>-from-<label>-PD<k>+`` / ``-``.
+
+    Raises
+    ------
+    ValueError
+        When ``start >= stop`` or a seed lies outside ``[start, stop]``.
     """
+    if not start < stop:
+        raise ValueError(f"start={start}, stop={stop}: need start < stop")
     p = model.params(base)
     branches: list[tuple[str, Branch]] = []
     candidates: list[tuple[float, Any]] = [(start, None), (stop, None), *((float(v), np.asarray(y)) for v, y in seeds)]
+    outside = [v for v, _ in candidates if not start <= v <= stop]
+    if outside:
+        raise ValueError(f"seeds at {param} = {outside[:3]}: they must lie in [start, stop] = [{start}, {stop}]")
     for value, y in candidates:
         q = {**p, param: value}
         seed = _periodic_seed(model, q, param, y, max_period)
@@ -179,7 +189,7 @@ def periodic_branches(
         for label, branch in list(branches):
             for k, bif in enumerate(b for b in branch.bifurcations if b.kind == "period-doubling"):
                 orbit = switch_period_doubling(model, {**p, param: bif.value}, param, bif)
-                if orbit is None:
+                if orbit is None or not start <= orbit.value <= stop:  # born beyond a bound: not in the interval
                     continue
                 q2 = {**p, param: orbit.value}
                 if any(_on_branch(model, q2, param, orbit, b) for _, b in branches):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from analysis.engine.branches import periodic_branches
 from analysis.engine.continuation import continue_branch, shoot, solve_orbit, switch_period_doubling
 from analysis.engine.integrate import Grid, Tangent, poincare, run_segment
 from analysis.engine.orbits import period_of
@@ -121,6 +122,14 @@ def test_a_start_outside_the_bounds_is_refused_by_name(duffing_branch):
     model, branch = duffing_branch
     with pytest.raises(ValueError, match=r"orbit at w = 0\.8: the start must lie within bounds=\(0\.9, 1\.3\)"):
         continue_branch(model, model.params(DUFFING, w=0.8), "w", branch.orbits[0], bounds=(0.9, 1.3))
+
+
+def test_periodic_branches_refuse_seeds_outside_their_interval(models):
+    duffing = models["duffing"]
+    with pytest.raises(ValueError, match=r"seeds at w = \[1\.5\]: they must lie in \[start, stop\] = \[0\.8, 1\.2\]"):
+        periodic_branches(duffing, DUFFING, "w", 0.8, 1.2, seeds=[(1.5, (0.0, 0.0))])
+    with pytest.raises(ValueError, match=r"start=1\.2, stop=0\.8: need start < stop"):
+        periodic_branches(duffing, DUFFING, "w", 1.2, 0.8)
 
 
 def slow_sweep(model, base, param, values, y0, periods=150):
