@@ -527,11 +527,7 @@ def continue_branch(
     Branch
         Its orbits, the located bifurcations and why it ended (``end_reason``).
     """
-    lo, hi = bounds
-    if not lo < hi:
-        raise ValueError(f"bounds={bounds}: need lo < hi")
-    if not lo <= orbit.value <= hi:
-        raise ValueError(f"orbit at {param} = {orbit.value:.6g}: the start must lie within bounds={bounds}")
+    lo, hi = _checked_bounds(bounds, orbit, param)
     s_y = np.maximum(orbit.amplitude, 1e-3)
     cont = _Continuer(model, base, param, orbit.periods, s_y, hi - lo, tol, solver)
     state = cont.start(orbit, direction)
@@ -544,8 +540,9 @@ def continue_branch(
         except STEP_FAILURES:
             step *= 0.5
             if step < ds_min:
-                branch.end_reason = f"step size fell below {ds_min:g} at {param} = {state.orbit.value:.6g}"
-                return _within(branch, bounds)
+                return _finish(
+                    cont, branch, bounds, f"step size fell below {ds_min:g} at {param} = {state.orbit.value:.6g}"
+                )
             continue
         new_tangent = cont.tangent(jac, state.tangent)
         new_state = _State(z, new_orbit, new_tangent, jac)
@@ -555,18 +552,27 @@ def continue_branch(
         state = cont.rescale(new_state)
         reason = _why_it_ends(cont, branch, bounds, max(step, ds), solver)
         if reason:
-            branch.end_reason = reason
-            if not bounds[0] <= new_orbit.value <= bounds[1]:
-                _end_on_bound(cont, branch, bounds)
-            return _within(branch, bounds)
+            return _finish(cont, branch, bounds, reason)
         step = min(step * 1.5, ds_max) if iterations <= 3 else (step * 0.6 if iterations >= 6 else step)
-    branch.end_reason = f"reached {max_points} points"
-    return _within(branch, bounds)
+    return _finish(cont, branch, bounds, f"reached {max_points} points")
 
 
-def _within(branch: Branch, bounds: tuple[float, float]) -> Branch:
-    """The branch without the bifurcations located beyond ``bounds`` (a step can pass over one)."""
-    branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]
+def _checked_bounds(bounds: tuple[float, float], orbit: Orbit, param: str) -> tuple[float, float]:
+    """``bounds`` as ``(lo, hi)``, after checking that they are ordered and hold the start."""
+    lo, hi = bounds
+    if not lo < hi:
+        raise ValueError(f"bounds={bounds}: need lo < hi")
+    if not lo <= orbit.value <= hi:
+        raise ValueError(f"orbit at {param} = {orbit.value:.6g}: the start must lie within bounds={bounds}")
+    return lo, hi
+
+
+def _finish(cont: _Continuer, branch: Branch, bounds: tuple[float, float], reason: str) -> Branch:
+    """The branch ended for ``reason``: on the bound if it left them, without bifurcations beyond them."""
+    branch.end_reason = reason
+    if not bounds[0] <= branch.orbits[-1].value <= bounds[1]:
+        _end_on_bound(cont, branch, bounds)
+    branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]  # a step can pass one
     return branch
 
 

@@ -384,12 +384,7 @@ def lyapunov_spectrum(
     w, period, y, t, h = after_transient(model, params, y0, n_transient_periods, solver)
     t_start = t
     t_end = t_start + n_periods * period
-    tangent = Tangent(
-        phi=np.ascontiguousarray(np.eye(n)[:, :k]),
-        qr_t0=t_start,
-        qr_dt=qr_every * period,
-        history=np.zeros((capacity, 1 + k)),
-    )
+    tangent = _unit_tangents(n, k, t_start, qr_every * period, capacity)
     run_segment(model, w, t_start, y, t_end, solver, period=period, tangent=tangent, h=h)
     rows = tangent.history[: tangent.n_history]
     times, logs = rows[:, 0], rows[:, 1:]
@@ -398,24 +393,22 @@ def lyapunov_spectrum(
     stderr = batch_stderr(times, logs, n_blocks)
     order = np.argsort(exponents)[::-1]
     history = _running_averages(rows, t_start)  # rows hold the running averages from here on
+    counts = {"n_transient_periods": n_transient_periods, "n_periods": n_periods, "qr_every_periods": qr_every}
     protocol = {
-        "n_transient_periods": int(n_transient_periods),
-        "n_periods": int(n_periods),
-        "qr_every_periods": int(qr_every),
+        **{key: int(v) for key, v in counts.items()},
         "n_blocks": int(n_blocks),
         "n_state": n,
         **solver.as_dict(),
     }
-    return LyapunovSpectrum(
-        model.name,
-        exponents[order],
-        stderr[order],
-        tangent.trace_integral / elapsed,
-        history,
-        t_start,
-        t_end,
-        protocol,
-    )
+    mean_trace = tangent.trace_integral / elapsed
+    return LyapunovSpectrum(model.name, exponents[order], stderr[order], mean_trace, history, t_start, t_end, protocol)
+
+
+def _unit_tangents(n: int, k: int, qr_t0: float, qr_dt: float, capacity: int) -> Tangent:
+    """``k`` tangent vectors starting as the first unit vectors, re-orthonormalised every ``qr_dt``
+    from ``qr_t0``, with room for ``capacity`` rows of QR history."""
+    phi = np.ascontiguousarray(np.eye(n)[:, :k])
+    return Tangent(phi=phi, qr_t0=qr_t0, qr_dt=qr_dt, history=np.zeros((capacity, 1 + k)))
 
 
 #: Two-trajectory estimates need the integration error far below the perturbation d0 = 1e-8.
