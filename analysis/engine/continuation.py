@@ -613,7 +613,7 @@ def _end_on_bound(cont: _Continuer, branch: Branch, bounds: tuple[float, float])
         end = solve_orbit(
             cont.model, cont.params(bound), guess, cont.periods, param=cont.param, tol=cont.tol, solver=cont.solver
         )
-    except (ContinuationError, IntegrationError):
+    except STEP_FAILURES:  # e.g. a bound the parameter may not take (f = 0)
         end = None
     if end is not None and cont.distance(end, inside) <= cont.distance(far, inside):
         branch.orbits[-1] = end

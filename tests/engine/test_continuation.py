@@ -71,13 +71,16 @@ def test_a_branch_that_leaves_its_bounds_ends_with_the_orbit_on_the_bound(duffin
     assert all(0.8 <= b.value <= 1.3 for b in branch.bifurcations)
 
 
-def test_a_branch_whose_orbit_on_the_bound_is_not_found_ends_at_its_last_orbit_inside(duffing_branch, monkeypatch):
+@pytest.mark.parametrize("failure", ["ContinuationError", "ParameterError"])  # no convergence; a bound like f = 0
+def test_a_branch_whose_orbit_on_the_bound_is_not_found_ends_at_its_last_orbit_inside(
+    duffing_branch, monkeypatch, failure
+):
     from analysis.engine import continuation
 
     model, whole = duffing_branch
 
     def no_orbit(*args, **kwargs):
-        raise continuation.ContinuationError("no convergence")
+        raise getattr(continuation, failure)("no orbit there")
 
     start = whole.orbits[-5]  # a few orbits below w = 1.3, beyond the upper fold
     monkeypatch.setattr(continuation, "solve_orbit", no_orbit)
