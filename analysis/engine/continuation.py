@@ -494,8 +494,9 @@ def continue_branch(
 ) -> Branch:
     """Follow the branch through ``orbit`` in ``param`` until it leaves ``bounds``.
 
-    A branch that leaves ``bounds`` ends with the orbit on the bound it crossed (found by
-    Newton at that value), so that its orbits all lie in the interval.
+    A branch that leaves ``bounds`` (its newest orbit, or a fold located on its last step, lies
+    beyond them) ends with the orbit on the bound it crossed, found by Newton at that value, so
+    that its orbits all lie in the interval.
 
     Parameters
     ----------
@@ -526,6 +527,11 @@ def continue_branch(
     -------
     Branch
         Its orbits, the located bifurcations and why it ended (``end_reason``).
+
+    Raises
+    ------
+    ValueError
+        When ``bounds`` are not ordered or do not hold ``orbit``.
     """
     lo, hi = _checked_bounds(bounds, orbit, param)
     s_y = np.maximum(orbit.amplitude, 1e-3)
@@ -563,24 +569,36 @@ def _checked_bounds(bounds: tuple[float, float], orbit: Orbit, param: str) -> tu
     if not lo < hi:
         raise ValueError(f"bounds={bounds}: need lo < hi")
     if not lo <= orbit.value <= hi:
-        raise ValueError(f"orbit at {param} = {orbit.value:.6g}: the start must lie within bounds={bounds}")
+        raise ValueError(f"orbit at {param} = {orbit.value!r}: the start must lie within bounds={bounds}")
     return lo, hi
 
 
 def _finish(cont: _Continuer, branch: Branch, bounds: tuple[float, float], reason: str) -> Branch:
     """The branch ended for ``reason``: on the bound if it left them, without bifurcations beyond them."""
     branch.end_reason = reason
-    if not bounds[0] <= branch.orbits[-1].value <= bounds[1]:
+    if _beyond(branch, bounds) is not None:
         _end_on_bound(cont, branch, bounds)
     branch.bifurcations = [b for b in branch.bifurcations if bounds[0] <= b.value <= bounds[1]]  # a step can pass one
     return branch
 
 
+def _beyond(branch: Branch, bounds: tuple[float, float]) -> Orbit | None:
+    """Where the last step went beyond ``bounds``: a fold located on it beyond them (the step may
+    have turned there and come back inside, on the other sheet), else its orbit if beyond; or None."""
+    last = len(branch.orbits) - 2
+    folds = [b.orbit for b in branch.bifurcations if b.kind == "fold" and b.index == last]
+    for orbit in [*folds, branch.orbits[-1]]:
+        if not bounds[0] <= orbit.value <= bounds[1]:
+            return orbit
+    return None
+
+
 def _why_it_ends(cont: _Continuer, branch: Branch, bounds: tuple[float, float], closing: float, solver: Solver) -> str:
     """Why the branch ends at its newest orbit: out of bounds, a closed loop, a collapsed doubling; or ''."""
     orbit, param = branch.orbits[-1], branch.param
-    if not bounds[0] <= orbit.value <= bounds[1]:
-        return f"left the bounds at {param} = {orbit.value:.6g}"
+    beyond = _beyond(branch, bounds)
+    if beyond is not None:
+        return f"left the bounds at {param} = {beyond.value:.6g}" + (" (a fold)" if beyond is not orbit else "")
     if len(branch.orbits) > 10 and cont.distance(orbit, branch.orbits[0]) < closing:
         return f"closed loop (back at its start, {param} = {orbit.value:.6g})"
     if orbit.periods > 1 and _degenerate(cont.model, cont.base, param, orbit, solver=solver):
@@ -589,25 +607,21 @@ def _why_it_ends(cont: _Continuer, branch: Branch, bounds: tuple[float, float], 
 
 
 def _end_on_bound(cont: _Continuer, branch: Branch, bounds: tuple[float, float]) -> None:
-    """Replace the branch's last orbit, beyond ``bounds``, by the orbit on the bound it crossed.
+    """Replace the branch's last orbit, past the point where its last step left ``bounds``, by the
+    orbit on the bound it crossed.
 
     Newton at the bound's value, from the state interpolated between the last orbit inside and
-    the next point of the path beyond the bound: the orbit beyond, or a fold located on the last
-    step (the path turned there, so the orbit beyond lies on the other sheet). An orbit found
-    farther from the last one inside than the orbit beyond is not the crossing; then, or where
-    Newton fails (a fold on the bound), the orbit beyond is dropped.
+    where the step went beyond the bound (:func:`_beyond`): a fold located on the step, since
+    past the fold the path lies on the other sheet, else the orbit beyond. An orbit found
+    farther from the last one inside than that point is not the crossing; then, or where
+    Newton fails (a fold on the bound), the branch ends at its last orbit inside.
     """
-    inside, outside = branch.orbits[-2], branch.orbits[-1]
-    bound = bounds[0] if outside.value < bounds[0] else bounds[1]
+    inside, far = branch.orbits[-2], _beyond(branch, bounds)
+    assert far is not None
+    bound = bounds[0] if far.value < bounds[0] else bounds[1]
     if math.isclose(inside.value, bound, rel_tol=1e-12, abs_tol=1e-300):  # it started on the bound
         branch.orbits.pop()
         return
-    beyond = [
-        b.orbit
-        for b in branch.bifurcations
-        if b.kind == "fold" and b.index == len(branch.orbits) - 2 and not bounds[0] <= b.value <= bounds[1]
-    ]
-    far = beyond[0] if beyond else outside
     guess = inside.y0 + (bound - inside.value) / (far.value - inside.value) * (far.y0 - inside.y0)
     try:
         end = solve_orbit(

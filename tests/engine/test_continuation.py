@@ -88,24 +88,21 @@ def test_a_branch_whose_orbit_on_the_bound_is_not_found_ends_at_its_last_orbit_i
     assert start.value < branch.orbits[-1].value < 1.3 and "no orbit found on the bound w = 1.3" in branch.end_reason
 
 
-def harmonic_balance_amplitudes(w, c, k1, k3, F):
-    """The amplitudes X of the first-order harmonic balance at w (the real roots of its cubic in X^2)."""
-    a = 0.75 * k3
-    coefficients = [a * a, 2 * a * (k1 - w * w), (k1 - w * w) ** 2 + (c * w) ** 2, -F * F]
-    return sorted(math.sqrt(r.real) for r in np.roots(coefficients) if abs(r.imag) < 1e-12 and r.real > 0)
-
-
-def test_a_branch_that_turns_at_a_fold_beyond_its_bound_ends_on_the_sheet_it_crossed(duffing_branch):
-    """The upper fold lies 3e-4 beyond the bound: the last step crosses the bound on the stable upper
-    sheet, turns at the fold and lands on the unstable middle sheet. The orbit on the bound is the
-    upper sheet's: stable, with the harmonic balance's largest amplitude there (to its 0.4 %)."""
+@pytest.mark.parametrize("offset", [3e-4, 1e-4, 2e-5])
+def test_a_branch_that_turns_at_a_fold_beyond_its_bound_ends_on_the_sheet_it_crossed(duffing_branch, offset):
+    """The upper fold lies just beyond the bound: the last step crosses the bound on the stable
+    upper sheet, turns at the fold and lands on the unstable middle sheet, beyond the bound or
+    (closer to the fold) back inside it. Either way the branch ends on the bound on the upper
+    sheet: stable, and the orbit Newton finds there from the upper sheet's last orbit below it."""
     model, whole = duffing_branch
-    fold = max(b.value for b in whole.bifurcations if b.kind == "fold")  # the upper of the two
-    bound = fold - 3e-4
+    fold = max((b for b in whole.bifurcations if b.kind == "fold"), key=lambda b: b.value)  # the upper of the two
+    bound = fold.value - offset
+    upper = [o for o in whole.orbits[: fold.index + 1] if o.value <= bound][-1]
+    expected = solve_orbit(model, model.params(DUFFING, w=bound), upper.y0, 1, param="w")
     branch = continue_branch(model, model.params(DUFFING, w=0.8), "w", whole.orbits[0], bounds=(0.8, bound))
     end = branch.orbits[-1]
-    upper = max(harmonic_balance_amplitudes(bound, **DUFFING))
-    assert end.value == bound and end.stable and end.amplitude[0] == pytest.approx(upper, rel=0.01)
+    assert expected.stable and end.value == bound and end.stable
+    assert np.max(np.abs(end.y0 - expected.y0)) < 1e-6
     assert all(b.value <= bound for b in branch.bifurcations)
 
 
