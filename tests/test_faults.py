@@ -567,16 +567,19 @@ def test_a_spectrum_whose_qr_history_exceeds_the_budget_is_refused_before_its_tr
 
     monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")
     started = time.perf_counter()
-    with pytest.raises(OutputTooLargeError, match=r"n_periods=50000 \(--periods\), qr_every=1: .* memory budget"):
+    with pytest.raises(OutputTooLargeError, match=r"n_periods=50000 \(the averaging periods\), qr_every=1: .* budget"):
         lyapunov_spectrum(duffing, None, n_transient_periods=10**6, n_periods=50_000)  # a transient of seconds
     assert time.perf_counter() - started < 1.0
     with pytest.raises(OutputTooLargeError, match=r"n_periods=90000 .*qr_every=3") as caught:
         lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=90_000, qr_every=3)
     fits = int(str(caught.value).split("At most ")[1].split(" periods")[0])
+    lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=30)  # imports and first calls, untraced
     tracemalloc.start()
-    spectrum = lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits, qr_every=3)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    try:
+        spectrum = lyapunov_spectrum(duffing, None, n_transient_periods=10, n_periods=fits, qr_every=3)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
     assert (
         len(spectrum.history) == -(-fits // 3) and peak <= 2**20
     )  # one QR per 3 periods and at the end; held within the budget

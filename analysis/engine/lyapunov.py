@@ -287,8 +287,8 @@ def _checked_protocol(
 
 
 #: Copies of the QR history counted against the memory budget: the integrator's rows, which
-#: become the table of running averages in place, and the temporaries beside them
-#: (tracemalloc's peak: 1.2 copies on the half-car, 1.7 on a Duffing oscillator).
+#: become the table of running averages in place, and one temporary column beside them (a
+#: fraction 1 / (1 + k) of a copy: at most half of one, with one exponent).
 HISTORY_COPIES = 2
 
 
@@ -306,7 +306,7 @@ def _check_history(n_periods: int, qr_every: int, k: int) -> int:
         else "No spectrum fits (raise HALFCAR_MEMORY_BUDGET)"
     )
     raise OutputTooLargeError(
-        f"n_periods={n_periods} (--periods), qr_every={qr_every}: the running exponents at each of the "
+        f"n_periods={n_periods} (the averaging periods), qr_every={qr_every}: the running exponents at each of the "
         f"{capacity - 16} re-orthonormalisations would take {_gib(capacity * row)}, above the memory budget "
         f"of {_gib(budget)} (HALFCAR_MEMORY_BUDGET). {fits}; or, in the Python API, re-orthonormalise less "
         "often (a larger qr_every) or ask for fewer exponents (n_exponents); or raise HALFCAR_MEMORY_BUDGET"
@@ -320,7 +320,9 @@ def _running_averages(rows: np.ndarray, t_start: float) -> pd.DataFrame:
     that a long history is not copied.
     """
     k = rows.shape[1] - 1
-    rows[:, 1:] /= np.maximum(rows[:, 0] - t_start, 1e-300)[:, None]
+    elapsed = rows[:, 0] - t_start  # the one temporary column
+    np.maximum(elapsed, 1e-300, out=elapsed)
+    rows[:, 1:] /= elapsed[:, None]
     history = pd.DataFrame(rows, columns=["t", *(f"lambda_{j + 1}" for j in range(k))], copy=False)
     annotate(history, history_columns(k))
     return history
