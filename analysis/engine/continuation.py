@@ -494,10 +494,6 @@ def continue_branch(
 ) -> Branch:
     """Follow the branch through ``orbit`` in ``param`` until it leaves ``bounds``.
 
-    A branch that leaves ``bounds`` (its newest orbit, or a fold located on its last step, lies
-    beyond them) ends with the orbit on the bound it crossed, found by Newton at that value, so
-    that its orbits all lie in the interval.
-
     Parameters
     ----------
     model, base
@@ -507,13 +503,13 @@ def continue_branch(
     orbit
         A periodic orbit on the branch (from :func:`solve_orbit`).
     bounds
-        ``(lo, hi)``: the branch ends when ``param`` leaves this interval.
+        ``(lo, hi)``, holding ``orbit``. Where the branch leaves it (its newest orbit, or a fold
+        on its last step, lies beyond), it ends on the orbit at the bound it crossed.
     direction
         +1 or -1: the initial direction in ``param``.
     ds, ds_min, ds_max
-        Arclength step (initial, smallest, largest) in scaled units: states divided by the
-        current orbit's amplitudes (at least 1e-3 of the largest), the parameter by the
-        width of ``bounds``.
+        Arclength step (initial, smallest, largest) in scaled units: states over the orbit's
+        amplitudes (at least 1e-3 of the largest), the parameter over the width of ``bounds``.
     max_points
         Orbits on the branch before it ends.
     tol
@@ -534,8 +530,7 @@ def continue_branch(
         When ``bounds`` are not ordered or do not hold ``orbit``.
     """
     lo, hi = _checked_bounds(bounds, orbit, param)
-    s_y = np.maximum(orbit.amplitude, 1e-3)
-    cont = _Continuer(model, base, param, orbit.periods, s_y, hi - lo, tol, solver)
+    cont = _Continuer(model, base, param, orbit.periods, np.maximum(orbit.amplitude, 1e-3), hi - lo, tol, solver)
     state = cont.start(orbit, direction)
     branch = Branch(param, orbit.periods, [state.orbit])
     step = ds
