@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -99,7 +100,7 @@ def physical_validity(model: Model, params: Mapping[str, float] | None, motion: 
     d = model.derived(params)
     theta = motion["theta"].to_numpy()
     front_lift, rear_lift = e["tyre_front"] > 0, e["tyre_rear"] > 0
-    conditions = [
+    conditions: list[tuple[str, Any]] = [
         ("front tyre in tension (wheel off the road)", front_lift),
         ("rear tyre in tension (wheel off the road)", rear_lift),
         ("either tyre in tension", front_lift | rear_lift),
