@@ -19,10 +19,11 @@ continuation steps also save the carried state). A run that is interrupted
 (Ctrl-C) or killed resumes on the next call with the same sweep: finished
 points are read back, not recomputed, and the final table is identical to an
 uninterrupted run's. The store's name includes a hash of the sweep (model
-code, parameters, values, protocol, task) and of the package's version, so a
-changed sweep never reuses stale points, nor a new release the points of an
-old one (whose estimators may differ; within one version an edit to the
-package's Python is not seen). Independent points are stored by the main process as their
+code, parameters, values, protocol, task), of the package's version and of the
+Python that computes a point (:func:`computing_source_hash`: the engine, the
+studies and the task's own module, as they are on disk), so a changed sweep
+never reuses stale points, nor an edited estimator the points of the code
+before the edit. Independent points are stored by the main process as their
 futures complete; continuation steps by the worker (resuming those needs the
 workers to share the main process's filesystem, as a process pool does).
 
@@ -33,6 +34,7 @@ row with ``status = "failed"`` and the error message, and the sweep goes on.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import hashlib
 import itertools
 import json
@@ -40,6 +42,7 @@ import logging
 import os
 import pickle
 import shutil
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,10 +71,52 @@ PointTask = Callable[[Model, dict[str, float], Mapping[str, Any]], "pd.DataFrame
 StepTask = Callable[[Model, dict[str, float], Mapping[str, Any], Any], tuple[pd.DataFrame, Any]]
 
 
-def _fingerprint(*parts: Any) -> str:
-    """12 hex digits of the hash of ``parts`` and of the package's version."""
-    keyed = (derivation.__version__, *parts)
+#: The packages whose Python computes a sweep's points (besides the task's own module).
+COMPUTING_PACKAGES = ("engine", "studies")
+
+
+def _fingerprint(task: Callable[..., Any], *parts: Any) -> str:
+    """12 hex digits of the hash of ``parts``, the task's name and the code that computes it."""
+    keyed = (derivation.__version__, computing_source_hash(task), _task_name(task), *parts)
     return hashlib.sha256(json.dumps(keyed, sort_keys=True, default=repr).encode()).hexdigest()[:12]
+
+
+def computing_source_hash(task: Callable[..., Any]) -> str:
+    """SHA-256 of the Python that computes a sweep's points, as it is on disk now.
+
+    The files are those of :data:`COMPUTING_PACKAGES` (the engine, and the studies, whose tasks
+    the command line runs) and the task's own module, wherever it lives. The compiled C is
+    keyed separately (:attr:`~analysis.engine.model.Model.code_hash`). Edits elsewhere (the
+    paper's report, the command line) keep a parts store valid.
+
+    Parameters
+    ----------
+    task
+        The sweep's point or step task.
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    root = Path(__file__).resolve().parent.parent
+    files = sorted(f for package in COMPUTING_PACKAGES for f in (root / package).rglob("*.py"))
+    module_file = getattr(sys.modules.get(task.__module__), "__file__", None)
+    if module_file is not None and Path(module_file).resolve() not in files:
+        files.append(Path(module_file).resolve())
+    digest = hashlib.sha256()
+    for path in files:
+        stat = path.stat()
+        name = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
+        digest.update(f"{name}\0{_file_digest(str(path), stat.st_mtime_ns, stat.st_size)}\0".encode())
+    return digest.hexdigest()
+
+
+@functools.lru_cache(maxsize=1024)
+def _file_digest(path: str, mtime_ns: int, size: int) -> str:
+    """SHA-256 of one file's bytes (cached while its modification time and size stay the same)."""
+    del mtime_ns, size  # they only key the cache
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _task_name(fn: Callable[..., Any]) -> str:
@@ -112,7 +157,7 @@ class Sweep:
         return [dict(zip(names, map(float, combo))) for combo in itertools.product(*self.axes.values())]
 
     def key(self) -> str:
-        """A hash of everything that determines the results (model code, parameters, task, version).
+        """A hash of everything that determines the results (model code, parameters, task, version, Python).
 
         Returns
         -------
@@ -121,9 +166,7 @@ class Sweep:
             from stale points.
         """
         axes = {k: [float(v) for v in vs] for k, vs in self.axes.items()}
-        return _fingerprint(
-            self.name, self.model.code_hash, dict(self.base), axes, dict(self.protocol), _task_name(self.task)
-        )
+        return _fingerprint(self.task, self.name, self.model.code_hash, dict(self.base), axes, dict(self.protocol))
 
 
 @dataclass(frozen=True)
@@ -171,13 +214,7 @@ class Continuation:
         """
         branches = {k: [float(v) for v in vs] for k, vs in self.branches.items()}
         return _fingerprint(
-            self.name,
-            self.model.code_hash,
-            dict(self.base),
-            self.param,
-            branches,
-            dict(self.protocol),
-            _task_name(self.step),
+            self.step, self.name, self.model.code_hash, dict(self.base), self.param, branches, dict(self.protocol)
         )
 
 

@@ -189,6 +189,38 @@ def test_points_stored_by_another_release_are_computed_again(duffing, tmp_path, 
     pd.testing.assert_frame_equal(old, new)  # the same code: the same table
 
 
+def test_an_edit_to_the_python_that_computes_a_point_changes_the_key(duffing, tmp_path, monkeypatch):
+    """Within one version, an edit to the task's module or to the engine's Python (an estimator)
+    keys a new parts store; an edit elsewhere in the package (the paper's report) does not."""
+    from analysis.engine import sweeps
+
+    module = tmp_path / "edited_tasks.py"
+    module.write_text(Path(sweep_tasks.__file__).read_text())
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import edited_tasks
+
+    def key() -> str:
+        sweep = Sweep("s", duffing, duffing.default_params(), {"c": [0.1]}, edited_tasks.duffing_section)
+        return sweep.key()
+
+    before = key()
+    assert key() == before  # the same code: the same store
+    module.write_text(module.read_text() + "\n# an edit\n")
+    edited_module = key()
+    assert edited_module != before
+    digest = sweeps._file_digest
+
+    def engine_edited(path: str, mtime_ns: int, size: int) -> str:
+        return "edited" if Path(path).name == "lyapunov.py" else digest(path, mtime_ns, size)
+
+    monkeypatch.setattr(sweeps, "_file_digest", engine_edited)
+    assert key() != edited_module
+    monkeypatch.setattr(
+        sweeps, "_file_digest", lambda path, *a: "edited" if Path(path).name == "report.py" else digest(path, *a)
+    )
+    assert key() == edited_module
+
+
 def test_sidecar_contents(duffing, tmp_path):
     frame = pd.DataFrame({"a": [1.0, 2.0]})
     path = write_table(frame, tmp_path / "t.csv", model=duffing, params={"c": 0.1}, protocol={"periods": 3})
