@@ -590,6 +590,25 @@ def test_a_spectrum_whose_qr_history_exceeds_the_budget_is_refused_before_its_tr
         lyapunov_spectrum(duffing, None, n_periods=1)
 
 
+def test_the_ladder_refuses_its_lambda1_history_before_its_reference_sections(monkeypatch, duffing):
+    """The convergence ladder computes rtol 1e-13 reference sections before any lambda_1; a lambda_1
+    history beyond the budget is refused before them (the same message as the spectrum's own)."""
+    from analysis.studies import convergence
+
+    monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")  # 1M / (2 x 16 bytes) = 32768 rows
+
+    def no_references(*args, **kwargs):
+        raise AssertionError("the reference sections ran before the refusal")
+
+    monkeypatch.setattr(convergence, "_references", no_references)
+    with pytest.raises(OutputTooLargeError, match=r"n_periods=40000 \(the averaging periods\), qr_every=1"):
+        convergence.convergence_ladder(duffing, None, lyapunov_periods=40_000)
+    with pytest.raises(ValueError, match=r"n_periods=0: must be a positive integer"):
+        convergence.convergence_ladder(duffing, None, lyapunov_periods=0)
+    with pytest.raises(AssertionError, match="reference sections ran"):  # 32000 fit: the ladder goes on
+        convergence.convergence_ladder(duffing, None, lyapunov_periods=32_000)
+
+
 def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):
     monkeypatch.setenv("HALFCAR_MEMORY_BUDGET", "1M")  # 65536 states of 2 components
     window = {"param": "w", "values": (1.0, 1.1), "periods": 70_000, "keep": 10}

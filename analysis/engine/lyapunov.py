@@ -292,6 +292,43 @@ def _checked_protocol(
 HISTORY_COPIES = 2
 
 
+def check_protocol(
+    model: Model,
+    *,
+    n_transient_periods: int = 400,
+    n_periods: int = 2000,
+    n_exponents: int | None = None,
+    qr_every: int = 1,
+) -> int:
+    """Refuse a spectrum's protocol before anything is integrated, as :func:`lyapunov_spectrum` does.
+
+    A study that computes other things before its spectrum calls this first, so that a
+    refused protocol loses none of its work.
+
+    Parameters
+    ----------
+    model
+        The compiled model.
+    n_transient_periods, n_periods, n_exponents, qr_every
+        As for :func:`lyapunov_spectrum`.
+
+    Returns
+    -------
+    int
+        The number of exponents.
+
+    Raises
+    ------
+    ValueError
+        A protocol value out of range, named.
+    OutputTooLargeError
+        When the running exponents at every QR would exceed the memory budget.
+    """
+    k = _checked_protocol(n_transient_periods, n_periods, qr_every, n_exponents, model.n_state)
+    _check_history(int(n_periods), int(qr_every), k)
+    return k
+
+
 def _check_history(n_periods: int, qr_every: int, k: int) -> int:
     """The rows of the QR history, after refusing a history beyond :func:`~analysis.engine.integrate.memory_budget`."""
     capacity = n_periods // qr_every + 16
