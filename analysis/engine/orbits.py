@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -145,8 +146,13 @@ def relaxation_time(model: Any, params: Mapping[str, float] | None = None) -> fl
     """The slowest decay time of the model's linearisation at rest: ``1 / min |Re lambda|`` [s].
 
     The eigenvalues are those of the Jacobian at the zero state (the static equilibrium) and
-    t = 0; eigenvalues with no decay (``Re lambda = 0``: an undamped or degenerate direction)
-    are left out. A transient from rest shrinks like ``exp(-t / tau)`` at best.
+    t = 0; eigenvalues with no decay are left out: ``Re lambda = 0`` (an undamped direction),
+    or within rounding of it, ``|Re lambda| <= 10 sqrt(eps) max |lambda|``. A body with no
+    restoring force (a wheel off the road at t = 0, as the contact car's is when the road
+    starts below its tyre) has a defective zero eigenvalue, and rounding errors of order
+    ``eps max |lambda|^2`` in the cancelling stiffness terms split it into ``+-sqrt`` of
+    that: it would otherwise read as a decay time of 1e6 s or more. A transient from rest
+    shrinks like ``exp(-t / tau)`` at best.
 
     Parameters
     ----------
@@ -161,8 +167,10 @@ def relaxation_time(model: Any, params: Mapping[str, float] | None = None) -> fl
         ``tau`` [s] (``nan`` when no eigenvalue decays).
     """
     eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(model.n_state), params))
-    rates = np.abs(eigenvalues.real[np.isfinite(eigenvalues.real)])
-    rates = rates[rates > 1e-12]
+    eigenvalues = eigenvalues[np.isfinite(eigenvalues)]
+    rates = np.abs(eigenvalues.real)
+    rounding = 10.0 * math.sqrt(np.finfo(float).eps) * float(np.abs(eigenvalues).max(initial=0.0))
+    rates = rates[rates > max(rounding, 1e-12)]
     return float(1.0 / rates.min()) if rates.size else float("nan")
 
 

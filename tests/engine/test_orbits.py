@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from analysis.engine.orbits import classify_motion, period_of
+import numpy as np
+import pytest
+
+from analysis.engine.orbits import classify_motion, period_of, relaxation_time
 
 
 def test_period_detection():
@@ -56,3 +59,48 @@ def test_a_window_approaching_a_nearby_period_two_orbit_is_not_period_one():
     w = np.asarray(x)
     window = np.c_[1 + w, 0.5 + 0.3 * w]
     assert period_of(window) == 2
+
+
+class _Linear:
+    """A model stand-in whose Jacobian at rest is a fixed matrix."""
+
+    def __init__(self, jacobian: np.ndarray) -> None:
+        self.n_state = len(jacobian)
+        self._jacobian = jacobian
+
+    def jacobian(self, t: float, y: np.ndarray, params: object) -> np.ndarray:
+        return self._jacobian
+
+
+def test_the_relaxation_time_is_the_slowest_decay_and_leaves_out_a_free_body_split_by_rounding():
+    """A damped oscillator x'' + c x' + k x = 0 decays at c / 2. Beside it a free body (a wheel off
+    the road: x'' = 0, a defective zero eigenvalue) whose Jacobian entry carries a rounding error
+    of the oscillator's stiffness (1e-13, about eps k) splits into +-sqrt(1e-13) = +-3.2e-7: no
+    decay, which must not read as tau = 3e6 s."""
+    k, c = 400.0, 0.5
+    oscillator = np.array([[0.0, 1.0], [-k, -c]])
+    assert relaxation_time(_Linear(oscillator), None) == pytest.approx(2.0 / c, rel=1e-12)
+    free_body = np.array([[0.0, 1.0], [1e-13, 0.0]])
+    both = np.block([[oscillator, np.zeros((2, 2))], [np.zeros((2, 2)), free_body]])
+    assert np.sort(np.abs(np.linalg.eigvals(both).real))[0] == pytest.approx(math.sqrt(1e-13), rel=1e-6)
+    assert relaxation_time(_Linear(both), None) == pytest.approx(2.0 / c, rel=1e-12)
+    slow = np.array([[0.0, 1.0], [-k, -1e-3]])  # a real decay, 5e-4 1/s, slow as it is, stays
+    assert relaxation_time(_Linear(np.block([[slow, np.zeros((2, 2))], [np.zeros((2, 2)), free_body]])), None) == (
+        pytest.approx(2e3, rel=1e-9)
+    )
+    assert np.isnan(relaxation_time(_Linear(np.array([[0.0, 1.0], [-k, 0.0]])), None))  # nothing decays
+
+
+def test_the_contact_car_whose_rear_tyre_starts_off_the_road_relaxes_like_its_damped_modes():
+    """At alpha = 3.543 rad the road starts below the contact car's rear tyre: its wheel is a free
+    body at t = 0. The decay time is then its slowest damped mode's (seconds), not 1e6 s."""
+    from analysis import load_model
+
+    model = load_model("halfcar_contact")
+    p = model.params(None, alpha=3.54302)
+    y = np.zeros(model.n_state)
+    assert abs(model.rhs(0.0, y, p)[model.state_names.index("x_r_dot")]) > 9.81  # falling faster than g
+    eigenvalues = np.linalg.eigvals(model.jacobian(0.0, y, p))
+    damped = np.abs(eigenvalues.real)[np.abs(eigenvalues.imag) > 1.0]  # the oscillating modes
+    assert relaxation_time(model, p) == pytest.approx(1.0 / damped.min(), rel=1e-12)
+    assert relaxation_time(model, p) < 10.0
