@@ -172,6 +172,30 @@ def test_main_process_killed_workers_exit_and_the_run_resumes(duffing, tmp_path)
     pd.testing.assert_frame_equal(resumed, fresh)
 
 
+def test_a_study_interrupted_while_drawing_its_figure_resumes_with_every_point(duffing, tmp_path, monkeypatch, caplog):
+    """The sweep's table is written, then Ctrl-C arrives in the figure: the parts store is still
+    there, and the same study reads every point back instead of computing it again."""
+    from analysis.studies import bifurcation as study
+
+    window = {"param": "w", "values": (1.0, 1.1, 1.2), "periods": 30, "keep": 10, "settle": None}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study, "bifurcation_figure", interrupted)
+    with pytest.raises(KeyboardInterrupt), cf.ThreadPoolExecutor(1) as pool:
+        bifurcation_study(duffing, None, tmp_path, **window, executor=pool, progress=False)
+    assert (tmp_path / "bifurcation_w.csv").exists() and stored(tmp_path) == 3
+    monkeypatch.undo()
+    with caplog.at_level(logging.INFO, logger="analysis.sweeps"), cf.ThreadPoolExecutor(1) as pool:
+        resumed = bifurcation_study(duffing, None, tmp_path, **window, executor=pool, progress=False)
+    assert any("resumed: 3 of 3 points" in r.getMessage() for r in caplog.records)
+    assert stored(tmp_path) == 0  # the study completed: its store is removed
+    with cf.ThreadPoolExecutor(1) as pool:
+        fresh = bifurcation_study(duffing, None, tmp_path / "fresh", **window, executor=pool, progress=False)
+    pd.testing.assert_frame_equal(resumed.data["section"], fresh.data["section"])
+
+
 @pytest.mark.slow
 def test_a_killed_worker_is_a_clear_error_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "out"

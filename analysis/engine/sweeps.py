@@ -594,7 +594,7 @@ def run(
     """
     workdir = Path(workdir)
     with exclusive_lock(workdir / LOCK_NAME, what=f"the output directory {workdir}", log=LOG.warning):
-        store = PartStore(workdir / ".parts" / f"{sweep.name}-{sweep.key()}", log=LOG.warning)
+        store = PartStore(parts_directory(sweep, workdir), log=LOG.warning)
         try:
             if isinstance(sweep, Sweep):
                 frame, keys = _run_independent(sweep, store, executor, progress)
@@ -618,6 +618,24 @@ def run(
         if not keep_parts:
             store.remove()
     return frame
+
+
+def parts_directory(sweep: Sweep | Continuation, workdir: Path | str) -> Path:
+    """Where :func:`run` keeps ``sweep``'s finished points under ``workdir``.
+
+    Parameters
+    ----------
+    sweep
+        The sweep.
+    workdir
+        Its working directory.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<workdir>/.parts/<name>-<key>``.
+    """
+    return Path(workdir) / ".parts" / f"{sweep.name}-{sweep.key()}"
 
 
 #: The lock file of an output directory: one sweep (one ``halfcar`` command) writes into it at a time.

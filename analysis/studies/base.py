@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ import pandas as pd
 
 from ..engine.display import summary_html
 from ..engine.model import Model
-from ..engine.sweeps import Continuation, Sweep
+from ..engine.sweeps import Continuation, Sweep, parts_directory
 from ..engine.sweeps import run as run_sweep
 from ..engine.tables import FORMATS, Column, annotate, resolve_columns, write_table
 
@@ -127,6 +128,9 @@ class StudyResult:
 class Writer:
     """Collects a study's outputs into ``out`` and times it; :meth:`result` closes it.
 
+    The parts stores of its sweeps (:meth:`run`) stay until :meth:`result`: a study interrupted
+    after its sweeps, while it writes its tables or draws its figures, resumes with every point.
+
     Parameters
     ----------
     name : str
@@ -162,6 +166,7 @@ class Writer:
         self.paths: list[Path] = []
         self.sweeps: list[dict[str, Any]] = []
         self.warnings: list[str] = []
+        self._parts: list[Path] = []
 
     def run(self, sweep: Sweep | Continuation, *, executor: Any = None, progress: bool = True) -> pd.DataFrame:
         """Run (or resume) a sweep with its parts store in ``out``, and record how many points failed.
@@ -180,7 +185,8 @@ class Writer:
         pandas.DataFrame
             Its table (:func:`analysis.engine.sweeps.run`).
         """
-        frame = run_sweep(sweep, workdir=self.out, executor=executor, progress=progress)
+        frame = run_sweep(sweep, workdir=self.out, executor=executor, progress=progress, keep_parts=True)
+        self._parts.append(parts_directory(sweep, self.out))  # until the figures are drawn too
         self.sweeps.append(dict(frame.attrs.get("sweep", {"name": sweep.name, "points": 0, "failed": 0})))
         return frame
 
@@ -268,6 +274,8 @@ class Writer:
         StudyResult
             Tables, paths, wall time and ``data``.
         """
+        for directory in self._parts:  # the study is complete: its sweeps' stores are not needed again
+            shutil.rmtree(directory, ignore_errors=True)
         seconds = round(time.perf_counter() - self.started, 3)
         return StudyResult(self.name, self.tables, self.paths, seconds, data, self.sweeps, self.warnings)
 
