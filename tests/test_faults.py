@@ -631,6 +631,8 @@ def test_the_ladder_refuses_its_lambda1_history_before_its_reference_sections(mo
         convergence.convergence_ladder(duffing, None, lyapunov_periods=0)
     with pytest.raises(AssertionError, match="reference sections ran"):  # 32000 fit: the ladder goes on
         convergence.convergence_ladder(duffing, None, lyapunov_periods=32_000)
+    with pytest.raises(ValueError, match=r"keep=20: must be an integer in 1..n_periods \(10\)"):
+        convergence.convergence_ladder(duffing, None, n_periods=10, keep=20)  # was a table of 20 rows
 
 
 def test_a_sweep_whose_strobe_states_exceed_the_budget_is_one_error_before_it_runs(monkeypatch, duffing, tmp_path):

@@ -783,7 +783,7 @@ def poincare(
         (0 ... 400 s at 3.6 Hz), ``keep=250`` and zero initial conditions.
     """
     solver = Solver.of(solver)
-    n_periods, keep = _check_periods(n_periods, keep)
+    n_periods, keep = check_periods(n_periods, keep)
     p = model.params(params)
     w = model.work(p)
     period = model.forcing_period(p)
@@ -800,7 +800,26 @@ def poincare(
     )
 
 
-def _check_periods(n_periods: int, keep: int) -> tuple[int, int]:
+def check_periods(n_periods: int, keep: int) -> tuple[int, int]:
+    """``(n_periods, keep)`` as integers, after refusing a section protocol that cannot be run.
+
+    Parameters
+    ----------
+    n_periods
+        Forcing periods to integrate (a positive integer).
+    keep
+        Strobe states kept of the last periods (an integer in ``1 .. n_periods``).
+
+    Returns
+    -------
+    tuple of int
+        ``n_periods`` and ``keep``.
+
+    Raises
+    ------
+    ValueError
+        Naming the value out of range and what is allowed.
+    """
     if int(n_periods) != n_periods or n_periods < 1:
         raise ValueError(f"n_periods={n_periods!r}: must be a positive integer")
     if int(keep) != keep or not 1 <= keep <= n_periods:

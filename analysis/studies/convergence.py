@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, Segment, initial_state, run_segment
+from ..engine.integrate import Grid, Segment, check_periods, initial_state, run_segment
 from ..engine.lyapunov import check_protocol, lyapunov_spectrum
 from ..engine.model import Model
 from ..engine.solver import Solver
@@ -159,7 +159,8 @@ def convergence_ladder(
     p = model.params(params)
     periodic_p = model.params(p, **periodic) if periodic is not None else None
     column = model.state_names.index(coordinate or model.section_coordinate)
-    check_protocol(model, n_transient_periods=200, n_periods=lyapunov_periods, n_exponents=1)  # before any work
+    check_periods(n_periods, keep)  # before any work
+    check_protocol(model, n_transient_periods=200, n_periods=lyapunov_periods, n_exponents=1)
     ref = _references(model, p, periodic_p, column, n_periods, keep)
     settings = [Solver("dop853", r, r * 1e-2) for r in rtols]
     settings += [Solver("dop853", r, r * 1e-2, singular=True) for r in singular_rtols]
