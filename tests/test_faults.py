@@ -775,6 +775,24 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
     assert caught.value.code == 2 and needle in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["chaos-map", "--x-degrees", "--x-start", "2", "--x-stop", "4", "--x-num", "2", "--y-num", "2"],
+         "--x-degrees: f is in Hz, not an angle in rad"),  # was a map of f = 0.035 and 0.070 Hz
+        (["bifurcation", "--param", "f", "--degrees", "--start", "2", "--stop", "4", "--num", "2"],
+         "--degrees: f is in Hz, not an angle in rad"),
+        (["chaos-map", "--model", "duffing", "--x", "w", "--y", "F"],
+         "give --x-start and --x-stop: model 'duffing' declares no sweep range for 'w'"),  # named --start
+    ],
+)  # fmt: skip
+def test_a_sweep_range_is_refused_naming_the_options_of_its_command(tmp_path, capsys, argv, needle):
+    assert cli_main([*argv, "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert_one_error(capsys.readouterr().err, argv[0], needle)
+    left = [p.name for p in (tmp_path / "out").iterdir()] if (tmp_path / "out").exists() else []
+    assert left in ([], [".halfcar.lock"])  # refused before any work
+
+
 def test_spec_file_errors_and_argument_errors(tmp_path, capsys):
     (tmp_path / "bad.py").write_text("def spec(:\n")
     (tmp_path / "raises.py").write_text("def spec():\n    return 1 / 0\n")

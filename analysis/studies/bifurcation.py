@@ -582,7 +582,14 @@ def settle_argument(p: argparse.ArgumentParser) -> None:
 
 
 def sweep_values(
-    model: Model, param: str, start: float | None, stop: float | None, num: int, degrees: bool
+    model: Model,
+    param: str,
+    start: float | None,
+    stop: float | None,
+    num: int,
+    degrees: bool,
+    *,
+    flags: tuple[str, str, str] = ("--start", "--stop", "--degrees"),
 ) -> tuple[float, ...]:
     """The values of a sweep over ``param``: the given interval, or the spec's declared one.
 
@@ -599,17 +606,32 @@ def sweep_values(
     num : int
         Number of values.
     degrees : bool
-        ``start`` and ``stop`` are in degrees (converted to radians).
+        ``start`` and ``stop`` are in degrees (converted to radians); only for a parameter in rad.
+    flags : tuple of str, optional
+        The command line's names of ``start``, ``stop`` and ``degrees``, for the errors.
 
     Returns
     -------
     tuple of float
         The values.
+
+    Raises
+    ------
+    ValueError
+        With ``degrees`` for a parameter that is not an angle in rad, or without ``start`` or
+        ``stop`` where the spec declares no range.
+    ParameterError
+        When an end of the range is a value the parameter does not allow.
     """
+    unit = model.parameter(param).unit
+    if degrees and unit != "rad":
+        raise ValueError(f"{flags[2]}: {param} is in {unit or 'no unit'}, not an angle in rad")
     declared = model.sweep_range(param)
     if start is None or stop is None:
         if declared is None:
-            raise ValueError(f"give --start and --stop: model {model.name!r} declares no sweep range for {param!r}")
+            raise ValueError(
+                f"give {flags[0]} and {flags[1]}: model {model.name!r} declares no sweep range for {param!r}"
+            )
         scale = 180.0 / math.pi if degrees else 1.0
         start = declared[0] * scale if start is None else start
         stop = declared[1] * scale if stop is None else stop

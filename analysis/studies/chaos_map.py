@@ -663,8 +663,18 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
                 f"--{axis} {name}: model {ctx.model.name!r} has no parameter {name!r} (--x and --y default to the "
                 f"half-car's f and alpha); its parameters: {', '.join(ctx.model.param_names)}"
             )
-    xs = sweep_values(ctx.model, args.x, args.x_start, args.x_stop, args.x_num, args.x_degrees)
-    ys = sweep_values(ctx.model, args.y, args.y_start, args.y_stop, args.y_num, args.y_degrees)
+    xs, ys = (
+        sweep_values(
+            ctx.model,
+            getattr(args, axis),
+            getattr(args, f"{axis}_start"),
+            getattr(args, f"{axis}_stop"),
+            getattr(args, f"{axis}_num"),
+            getattr(args, f"{axis}_degrees"),
+            flags=(f"--{axis}-start", f"--{axis}-stop", f"--{axis}-degrees"),
+        )
+        for axis in ("x", "y")
+    )
     return chaos_map_study(
         ctx.model,
         ctx.params,
