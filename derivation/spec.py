@@ -892,6 +892,12 @@ class ModelSpec:
                 raise SpecError(f"model {self.name!r}: {label} uses undeclared symbol(s) {names}")
         if self.forcing_period is None:
             raise SpecError(f"model {self.name!r}: set forcing_period (the Poincare sampling interval)")
+        period = sp.sympify(self.forcing_period).subs({p.symbol: p.default for p in self.parameters})
+        if not (period.is_number and period.is_extended_real and 0 < float(period) < math.inf):
+            raise SpecError(
+                f"model {self.name!r}: forcing_period = {self.forcing_period} is {period} s at the parameters' "
+                "defaults: it must be a positive, finite time (the Poincare sampling interval)"
+            )
         declared = [c.name for c in self.coordinates]
         for name in [*self.observed, *([self.section_coordinate] if self.section_coordinate else [])]:
             if name not in declared:

@@ -462,8 +462,19 @@ class Model:
         -------
         float
             T [s].
+
+        Raises
+        ------
+        ParameterError
+            When the spec's ``forcing_period`` is not a positive finite time at ``p``.
         """
-        return self.derived(p)["forcing_period"]
+        period = self.derived(p)["forcing_period"]
+        if not 0.0 < period < math.inf:
+            raise ParameterError(
+                f"the forcing period T = {period!r} s at these parameters (the spec's forcing_period = "
+                f"{self.entry.get('forcing_period', '?')}): it must be a positive, finite time"
+            )
+        return period
 
     # -- coordinates -----------------------------------------------------------------
     def select(self, names: Sequence[str] | None, *, what: str = "coordinate") -> tuple[str, ...]:

@@ -91,6 +91,37 @@ def test_missing_forcing_period_is_an_error():
         derive(spec)
 
 
+def test_a_forcing_period_that_is_not_a_positive_time_is_an_error():
+    """A sign slip (T = -1 / f) was loaded, and every study then failed far from the spec."""
+    spec = oscillator()
+    spec.forcing_period = -1 / spec.parameters[2].symbol
+    with pytest.raises(SpecError, match=r"forcing_period = -1/f is -1\.0* s at the parameters' defaults: it must be"):
+        derive(spec)
+    spec.forcing_period = 1 / (spec.parameters[2].symbol - 1)  # 1/0 at f = 1 Hz
+    with pytest.raises(SpecError, match=r"forcing_period = 1/\(f - 1\) is zoo s"):
+        derive(spec)
+
+
+def test_a_forcing_period_that_is_not_a_positive_time_at_the_parameters_given_is_a_parameter_error():
+    from analysis import poincare
+    from analysis.engine.model import ParameterError, model_from_spec
+
+    spec = ModelSpec("osc_shifted", title="test oscillator", spring_units="si")
+    m = spec.parameter("m", 2.0, "kg", "mass", kind="mass")
+    k = spec.parameter("k", 50.0, "N/m", "stiffness", kind="stiffness")
+    f = spec.parameter("f", 2.0, "Hz", "forcing frequency", kind="frequency")
+    x = spec.coordinate("x", "m", "height")
+    spec.point_mass("mass", m, x)
+    spec.spring("spring", k, 1, upper=x, lower=0)
+    spec.forcing_period = 1 / (f - 1)  # 1 s at the default
+    model = model_from_spec(spec)
+    assert model.forcing_period(None) == 1.0
+    with pytest.raises(ParameterError, match=r"T = -2\.0 s at these parameters \(the spec's forcing_period = "):
+        model.forcing_period({"f": 0.5})
+    with pytest.raises(ParameterError, match="must be a positive, finite time"):
+        poincare(model, {"f": 0.5}, 10, 2)
+
+
 def test_undetermined_preloads_are_an_error():
     import sympy as sp
 
