@@ -414,19 +414,33 @@ class _Continuer:
         return {**self.base, self.param: value}
 
     def residual_and_jacobian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, Orbit]:
+        residual, orbit, _ = self.residual(z)
+        return residual, self.jacobian(orbit, self.parameter_column(z)), orbit
+
+    def residual(self, z: np.ndarray) -> tuple[np.ndarray, Orbit, np.ndarray]:
+        """``y(m T) - y0`` at z, the orbit through it with its monodromy, and ``y(m T)`` (one shot)."""
         y, value = self.unscale(z)
-        p = self.params(value)
-        y_end, M, amp = shoot(self.model, p, y, self.periods, solver=self.solver)
+        y_end, M, amp = shoot(self.model, self.params(value), y, self.periods, solver=self.solver)
         residual = y_end - y
+        orbit = Orbit(value, y, self.periods, M, amp, 0, float(np.max(np.abs(residual))))  # type: ignore[arg-type]
+        return residual, orbit, y_end
+
+    def parameter_column(self, z: np.ndarray, y_end: np.ndarray | None = None) -> np.ndarray:
+        """``d y(m T) / d value`` at z: by central differences (two shots without the monodromy), or
+        with ``y_end`` (the shot at z) by a forward difference (one shot; error ``O(delta)``)."""
+        y, value = self.unscale(z)
         delta = 1e-6 * max(abs(value), 1.0)
         plus, _, _ = shoot(self.model, self.params(value + delta), y, self.periods, monodromy=False, solver=self.solver)
+        if y_end is not None:
+            return (plus - y_end) / delta
         minus, _, _ = shoot(
             self.model, self.params(value - delta), y, self.periods, monodromy=False, solver=self.solver
         )
-        f_p = (plus - minus) / (2 * delta)
-        jac = np.hstack([(M - np.eye(self.n)) * self.s_y[None, :], (f_p * self.s_p)[:, None]])  # type: ignore[operator]
-        orbit = Orbit(value, y, self.periods, M, amp, 0, float(np.max(np.abs(residual))))  # type: ignore[arg-type]
-        return residual, jac, orbit
+        return (plus - minus) / (2 * delta)
+
+    def jacobian(self, orbit: Orbit, column: np.ndarray) -> np.ndarray:
+        """``dF / dz`` (n x n+1) in the scaled variables, from the orbit's monodromy and the parameter column."""
+        return np.hstack([(orbit.monodromy - np.eye(self.n)) * self.s_y[None, :], (column * self.s_p)[:, None]])
 
     def tangent(self, jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
         if previous is None:
@@ -443,9 +457,13 @@ class _Continuer:
     ) -> tuple[np.ndarray, Orbit, np.ndarray, int]:
         z = z_pred.copy()
         for iteration in range(1, max_iter + 1):
-            residual, jac, orbit = self.residual_and_jacobian(z)
+            residual, orbit, y_end = self.residual(z)
             y, _ = self.unscale(z)
-            if orbit.residual < self.tol * (1.0 + float(np.max(np.abs(y)))) and iteration > 1:
+            converged = orbit.residual < self.tol * (1.0 + float(np.max(np.abs(y)))) and iteration > 1
+            # a Newton step needs the column only to O(delta); the orbit's tangent and tests, exactly
+            column = self.parameter_column(z, None if converged else y_end)
+            jac = self.jacobian(orbit, column)
+            if converged:
                 orbit.newton_iterations = iteration
                 return z, orbit, jac, iteration
             system = np.vstack([jac, direction[None, :]])
