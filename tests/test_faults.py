@@ -864,6 +864,14 @@ def test_a_report_of_a_directory_without_tables_is_refused(tmp_path, capsys):
     assert cli_main(["report", "--out", str(tmp_path / "missing")]) == 2
     assert_one_error(capsys.readouterr().err, "report", "no directory")
     assert not (tmp_path / "missing").exists()
+    other = tmp_path / "other"  # another study's table only: was a report of 0 claims
+    other.mkdir()
+    pd.DataFrame({"x": [1.0]}).to_csv(other / "chaos_map_f_alpha.csv", index=False)
+    assert cli_main(["report", "--out", str(other)]) == 2
+    assert_one_error(
+        capsys.readouterr().err, "report", "holds no tables of `halfcar paper` (none of frequency_response"
+    )
+    assert sorted(p.name for p in other.iterdir()) == ["chaos_map_f_alpha.csv"]
 
 
 def test_a_closed_stdout_ends_the_run_quietly():

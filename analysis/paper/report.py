@@ -22,7 +22,7 @@ import pandas as pd
 from derivation import __version__
 
 from ..engine.model import Model, load_model
-from ..engine.tables import FORMATS, find_table, read_sidecar, read_table
+from ..engine.tables import find_table, read_sidecar, read_table
 from .claims import (
     NOT,
     PARTLY,
@@ -155,8 +155,20 @@ def _alpha_sweep(out: Path, suffix: str) -> pd.DataFrame | None:
     return with_pitch_range(per_value, section) if per_value is not None and section is not None else None
 
 
+#: The tables the claims are computed from (:func:`gather_claims`); a directory needs one of them.
+CLAIM_TABLES = (
+    "frequency_response",
+    "frequency_response_jumps",
+    "lyapunov_spectrum",
+    "lyapunov_c_r2u",
+    "lyapunov_alpha",
+    "bifurcation_alpha",
+    "timeseries_table",
+)
+
+
 def require_tables(out: Path) -> None:
-    """Refuse a directory that holds no table of ``halfcar paper`` (a report of nothing).
+    """Refuse a directory that holds no table of ``halfcar paper`` that the claims read (a report of nothing).
 
     Parameters
     ----------
@@ -166,12 +178,15 @@ def require_tables(out: Path) -> None:
     Raises
     ------
     FileNotFoundError, ValueError
-        ``out`` is missing, or holds neither ``run.json`` nor any table.
+        ``out`` is missing, or holds neither ``run.json`` nor any of :data:`CLAIM_TABLES`.
     """
     if not out.is_dir():
         raise FileNotFoundError(f"no directory {out}: run `halfcar paper --out {out}` first")
-    if not (out / "run.json").exists() and not any(any(out.glob(f"*.{fmt}")) for fmt in FORMATS):
-        raise ValueError(f"{out} holds no tables of `halfcar paper`: run `halfcar paper --out {out}` first")
+    if not (out / "run.json").exists() and not any(find_table(out / stem) is not None for stem in CLAIM_TABLES):
+        raise ValueError(
+            f"{out} holds no tables of `halfcar paper` (none of {', '.join(CLAIM_TABLES)}): "
+            f"run `halfcar paper --out {out}` first"
+        )
 
 
 def build_report(out: Path | str) -> tuple[Path, Path]:
@@ -190,7 +205,7 @@ def build_report(out: Path | str) -> tuple[Path, Path]:
     Raises
     ------
     FileNotFoundError, ValueError
-        ``out`` is missing, or holds neither ``run.json`` nor any table.
+        ``out`` is missing, or holds neither ``run.json`` nor any of :data:`CLAIM_TABLES`.
     """
     out = Path(out)
     require_tables(out)
