@@ -784,9 +784,11 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "--degrees: f is in Hz, not an angle in rad"),
         (["chaos-map", "--model", "duffing", "--x", "w", "--y", "F"],
          "give --x-start and --x-stop: model 'duffing' declares no sweep range for 'w'"),  # named --start
+        (["timeseries", "--workers", "1", "--samples", "2000", "--discard", "10", "--coordinate", "theta"],
+         "theta, 2000 samples: no scaling region"),  # said only "pass fit_range", an API argument
     ],
 )  # fmt: skip
-def test_a_sweep_range_is_refused_naming_the_options_of_its_command(tmp_path, capsys, argv, needle):
+def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, needle):
     assert cli_main([*argv, "--out", str(tmp_path / "out"), "--quiet"]) == 2
     assert_one_error(capsys.readouterr().err, argv[0], needle)
     left = [p.name for p in (tmp_path / "out").iterdir()] if (tmp_path / "out").exists() else []

@@ -513,7 +513,7 @@ def diagnostics_study(
     proto = asdict(protocol)
     with contextlib.nullcontext(executor) if executor is not None else process_pool(None, len(chosen)) as pool:
         futures = {c: pool.submit(diagnose, series[c].to_numpy(), proto) for c in chosen}
-        results = {c: f.result() for c, f in futures.items()}
+        results = {c: _diagnosed(c, f, protocol) for c, f in futures.items()}
     exact = lyapunov_spectrum(model, params)
     table = diagnostics_table(results, exact, reference, reference_name)
     meta = {**proto, "exact_spectrum": exact.protocol}
@@ -524,6 +524,17 @@ def diagnostics_study(
     units = {c: model.unit(c) for c in chosen}
     writer.figure(diagnostics_figures(results, table, writer.out, protocol.dt, reference_name, units))
     return writer.result(table=table, series=series, exact=exact, protocol_meta=meta)
+
+
+def _diagnosed(coordinate: str, future: Any, protocol: SeriesProtocol) -> dict[str, Any]:
+    """One coordinate's diagnostics; an estimator that finds no fit region names the coordinate and the remedy."""
+    try:
+        return dict(future.result())
+    except ValueError as error:
+        raise ValueError(
+            f"{coordinate}, {protocol.samples} samples: {error}; or take more samples (--samples; the "
+            "paper's protocol has 100000)"
+        ) from error
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
