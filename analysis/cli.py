@@ -51,7 +51,7 @@ from .paper.report import build_report, require_tables
 from .paper.reproduce import reproduce_paper
 from .studies import STUDIES
 from .studies.base import Context, Study, StudyResult, parse_assignments
-from .studies.options import positive_float, positive_int
+from .studies.options import out_path, positive_float, positive_int
 
 LOG = logging.getLogger("analysis.cli")
 
@@ -256,7 +256,7 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from exc
     frozen = sum(info.frozen is not None for info in model.parameters.values())
     n_events = len(model.entry.get("switches", [])) if args.event_indicators else 0
-    print(
+    LOG.info(
         f"wrote {path}: FMI 2.0 Model Exchange + Co-Simulation of {model.name}, {model.n_state} states, "
         f"{len(model.param_names)} parameters ({frozen} frozen: constant), {len(model.output_names)} outputs, "
         f"{n_events} event indicators"
@@ -342,7 +342,9 @@ def add_common(p: argparse.ArgumentParser, study: Study) -> None:
         metavar="NAME=VALUE",
         help="override a parameter, in its own unit (`halfcar info` lists them; repeatable; default: none)",
     )
-    p.add_argument("--out", default=study.default_out, help=f"output directory (default: {study.default_out})")
+    p.add_argument(
+        "--out", type=out_path, default=study.default_out, help=f"output directory (default: {study.default_out})"
+    )
     p.add_argument("--format", choices=("csv", "parquet"), default="csv", help="tables as csv (default) or parquet")
     if study.coordinates:
         p.add_argument(
@@ -391,7 +393,7 @@ def build_parser() -> argparse.ArgumentParser:
         "benchmarks beside SciPy, JiTCODE, numbalsoda and diffrax, with the speed targets",
         "halfcar bench --quick",
     )
-    be.add_argument("--out", default="results/bench", help="output directory (default: results/bench)")
+    be.add_argument("--out", type=out_path, default="results/bench", help="output directory (default: results/bench)")
     be.add_argument(
         "--quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless (default: the full sizes)"
     )
@@ -440,7 +442,7 @@ def _add_paper_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     pa = add(
         "paper", cmd_paper, "every figure and table of the paper into results/paper, then the report", "halfcar paper"
     )
-    pa.add_argument("--out", default="results/paper", help="output directory (default: results/paper)")
+    pa.add_argument("--out", type=out_path, default="results/paper", help="output directory (default: results/paper)")
     pa.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
     rp = add(
         "report",
@@ -449,7 +451,10 @@ def _add_paper_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
         "halfcar report --browser",
     )
     rp.add_argument(
-        "--out", default="results/paper", help="directory of halfcar paper's tables (default: results/paper)"
+        "--out",
+        type=out_path,
+        default="results/paper",
+        help="directory of halfcar paper's tables (default: results/paper)",
     )
     rp.add_argument(
         "--browser",
@@ -468,7 +473,11 @@ def _add_export_fmu(add: Callable[..., argparse.ArgumentParser]) -> None:
     )
     fm.add_argument("--model", default="halfcar", help="built-in model name or spec file *.py (default: halfcar)")
     fm.add_argument(
-        "--out", default=None, metavar="PATH", help="the .fmu file to write (default: <model name>.fmu here)"
+        "--out",
+        type=out_path,
+        default=None,
+        metavar="PATH",
+        help="the .fmu file to write (default: <model name>.fmu here)",
     )
     fm.add_argument(
         "--event-indicators",
@@ -588,6 +597,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     args.quiet, args.verbose, args.debug = (bool(getattr(args, k, False)) for k in ("quiet", "verbose", "debug"))
+    if args.quiet and args.verbose:
+        parser.error("--quiet and --verbose: give one of them")
     args.command_line = " ".join(["halfcar", *argv])
     configure_logging(args.command, quiet=args.quiet, verbose=args.verbose)
     previous = signal.getsignal(signal.SIGTERM)

@@ -766,6 +766,8 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["frequency-response", "--settle", "-1"],
          "argument --settle: -1 is not allowed: give a distance in (0, 0.001], or 0 for none"),
         (["timeseries", "--samples", "0"], "argument --samples: 0 is not allowed"),
+        (["chaos-map", "--out", ""], "argument --out: '' is not allowed: give a path"),  # wrote into the cwd
+        (["-q", "info", "-v"], "--quiet and --verbose: give one of them"),
     ],
 )  # fmt: skip
 def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):

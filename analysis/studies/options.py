@@ -26,6 +26,24 @@ def positive_int(text: str) -> int:
     return value
 
 
+def out_path(text: str) -> str:
+    """A path that is not empty (``--out``; an empty one would write into the current directory).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    str
+        The value.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: give a path (a directory is created when missing)")
+    return text
+
+
 def count(text: str) -> int:
     """An integer >= 0 (``--discard``).
 

@@ -183,8 +183,10 @@ def test_the_file_name_must_end_in_fmu(tmp_path):
 def test_cli_export_fmu(tmp_path, capsys):
     out = tmp_path / "sub" / "duffing.fmu"
     assert main(["export-fmu", "--model", "duffing", "--out", str(out)]) == 0
-    assert f"wrote {out}" in capsys.readouterr().out
+    assert f"wrote {out}" in capsys.readouterr().err  # a line per file written, as every command logs it
     assert validate_fmu(str(out)) == []
+    assert main(["-q", "export-fmu", "--model", "duffing", "--out", str(out)]) == 0
+    assert capsys.readouterr() == ("", "")  # --quiet: warnings and errors only
 
 
 def test_the_co_simulation_step_runs_the_integrator_with_the_engines_levers():
