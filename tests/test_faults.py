@@ -788,6 +788,13 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "give --x-start and --x-stop: model 'duffing' declares no sweep range for 'w'"),  # named --start
         (["timeseries", "--workers", "1", "--samples", "2000", "--discard", "10", "--coordinate", "theta"],
          "theta, 2000 samples: no scaling region"),  # said only "pass fit_range", an API argument
+        # ranges that are not ones ran silently: three identical points, --stop ignored, one frequency, one sample
+        (["bifurcation", "--param", "f", "--start", "3", "--stop", "3", "--num", "3"],
+         "--start 3, --stop 3, --num 3: several values need two different ends"),
+        (["chaos-map", "--x-start", "3", "--x-stop", "4", "--x-num", "1"], "--x-start 3, --x-stop 4, --x-num 1"),
+        (["frequency-response", "--start", "3", "--stop", "3.2", "--step", "5"],
+         "--step 5.0: wider than the range --start 3.0 .. --stop 3.2"),
+        (["time-history", "--duration", "1", "--dt", "2"], "dt=2.0: the sampling interval exceeds duration=1.0 s"),
     ],
 )  # fmt: skip
 def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, needle):

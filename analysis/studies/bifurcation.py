@@ -589,7 +589,7 @@ def sweep_values(
     num: int,
     degrees: bool,
     *,
-    flags: tuple[str, str, str] = ("--start", "--stop", "--degrees"),
+    flags: tuple[str, str, str, str] = ("--start", "--stop", "--degrees", "--num"),
 ) -> tuple[float, ...]:
     """The values of a sweep over ``param``: the given interval, or the spec's declared one.
 
@@ -608,7 +608,7 @@ def sweep_values(
     degrees : bool
         ``start`` and ``stop`` are in degrees (converted to radians); only for a parameter in rad.
     flags : tuple of str, optional
-        The command line's names of ``start``, ``stop`` and ``degrees``, for the errors.
+        The command line's names of ``start``, ``stop``, ``degrees`` and ``num``, for the errors.
 
     Returns
     -------
@@ -618,8 +618,9 @@ def sweep_values(
     Raises
     ------
     ValueError
-        With ``degrees`` for a parameter that is not an angle in rad, or without ``start`` or
-        ``stop`` where the spec declares no range.
+        With ``degrees`` for a parameter that is not an angle in rad, without ``start`` or
+        ``stop`` where the spec declares no range, or for a range that is not one (several
+        values of one point, or one value of two ends).
     ParameterError
         When an end of the range is a value the parameter does not allow.
     """
@@ -635,6 +636,11 @@ def sweep_values(
         scale = 180.0 / math.pi if degrees else 1.0
         start = declared[0] * scale if start is None else start
         stop = declared[1] * scale if stop is None else stop
+    if (num > 1) == (start == stop):
+        raise ValueError(
+            f"{flags[0]} {start:g}, {flags[1]} {stop:g}, {flags[3]} {num}: several values need two different "
+            "ends, and one value one end"
+        )
     factor = math.pi / 180 if degrees else 1.0
     values = linspace(start * factor, stop * factor, num)
     check_sweep_ends(model, param, values)

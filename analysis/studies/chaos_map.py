@@ -671,7 +671,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
             getattr(args, f"{axis}_stop"),
             getattr(args, f"{axis}_num"),
             getattr(args, f"{axis}_degrees"),
-            flags=(f"--{axis}-start", f"--{axis}-stop", f"--{axis}-degrees"),
+            flags=(f"--{axis}-start", f"--{axis}-stop", f"--{axis}-degrees", f"--{axis}-num"),
         )
         for axis in ("x", "y")
     )

@@ -175,6 +175,10 @@ def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...
     if not (math.isfinite(start) and math.isfinite(stop) and stop > start and step > 0):
         raise ValueError(f"--start {start}, --stop {stop}, --step {step}: need finite start < stop and step > 0")
     n = round((stop - start) / step) + 1
+    if n < 2:
+        raise ValueError(
+            f"--step {step}: wider than the range --start {start} .. --stop {stop}, which it would cut to one"
+        )
     return tuple(round(start + i * step, 10) for i in range(n))
 
 

@@ -59,6 +59,8 @@ def time_history(
     step = period / 50 if dt is None else float(dt)
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"dt={dt!r}: the sampling interval must be a positive number of seconds")
+    if step > duration:
+        raise ValueError(f"dt={step!r}: the sampling interval exceeds duration={duration!r} s (one sample)")
     n = math.floor(duration / step + 1e-9) + 1
     check_samples(model, n, step, interval=True)  # before the transient is integrated
     t0 = discard_periods * period
