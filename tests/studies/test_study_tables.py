@@ -233,6 +233,10 @@ def test_a_dwell_shortened_by_the_floor_frequency_is_said(tmp_path, caplog):
     assert set(ok["transient_periods"]) == {1} and set(ok["measure_periods"]) == {1}
     note = next(r.getMessage() for r in caplog.records if "floor frequency" in r.getMessage())
     assert "not 6 + 4 periods: 2 values of w (0.8 to 1.2), down to 1 + 1 at w = 0.8" in note
+    from analysis.engine.tables import read_sidecar
+
+    sidecar = read_sidecar(tmp_path / "frequency_response.csv")  # its protocol says 6 + 4: the note says otherwise
+    assert sidecar["protocol"]["dwell"]["transient_periods"] == 6 and note.endswith(sidecar["bounded_dwell"])
     caplog.clear()
     with caplog.at_level(logging.INFO, logger="analysis.studies"):
         frequency_response_study(
