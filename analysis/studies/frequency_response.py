@@ -673,7 +673,7 @@ def frequency_response_study(
     if bounded:
         LOG.info(f"{name}: {bounded}")
     columns = response_columns(model, sweep.param)
-    note = {"bounded_dwell": bounded} if bounded else {}  # the sidecar says which steps did not get the dwell
+    note: dict[str, Any] = {"bounded_dwell": bounded} if bounded else {}  # which steps did not get the dwell
     writer.table(name, table, sweep.protocol, columns=columns, **note)
     writer.table(f"{name}_states", states, sweep.protocol, columns=columns, **note)
     writer.table(f"{name}_jumps", jumps, {**sweep.protocol, "jump_rule": JUMP_RULE}, columns=columns, **note)
