@@ -20,10 +20,10 @@ continuation steps also save the carried state). A run that is interrupted
 points are read back, not recomputed, and the final table is identical to an
 uninterrupted run's. The store's name includes a hash of the sweep (model
 code, parameters, values, protocol, task), of the package's version and of the
-Python that computes a point (:func:`computing_source_hash`: the engine, the
-studies and the task's own module, as they are on disk), so a changed sweep
-never reuses stale points, nor an edited estimator the points of the code
-before the edit. Independent points are stored by the main process as their
+Python that computes a point (:func:`computing_source_hash`: the engine and the
+task's own module, as the run loaded them), so a changed sweep never reuses
+stale points, nor an edited estimator the points of the code before the edit;
+a store left under another key is named in a warning. Independent points are stored by the main process as their
 futures complete; continuation steps by the worker (resuming those needs the
 workers to share the main process's filesystem, as a process pool does).
 
@@ -71,10 +71,6 @@ PointTask = Callable[[Model, dict[str, float], Mapping[str, Any]], "pd.DataFrame
 StepTask = Callable[[Model, dict[str, float], Mapping[str, Any], Any], tuple[pd.DataFrame, Any]]
 
 
-#: The packages whose Python computes a sweep's points (besides the task's own module).
-COMPUTING_PACKAGES = ("engine", "studies")
-
-
 def _fingerprint(task: Callable[..., Any], *parts: Any) -> str:
     """12 hex digits of the hash of ``parts``, the task's name and the code that computes it."""
     keyed = (derivation.__version__, computing_source_hash(task), _task_name(task), *parts)
@@ -82,12 +78,13 @@ def _fingerprint(task: Callable[..., Any], *parts: Any) -> str:
 
 
 def computing_source_hash(task: Callable[..., Any]) -> str:
-    """SHA-256 of the Python that computes a sweep's points, as it is on disk now.
+    """SHA-256 of the Python that computes a sweep's points: the engine's and the task's module.
 
-    The files are those of :data:`COMPUTING_PACKAGES` (the engine, and the studies, whose tasks
-    the command line runs) and the task's own module, wherever it lives. The compiled C is
-    keyed separately (:attr:`~analysis.engine.model.Model.code_hash`). Edits elsewhere (the
-    paper's report, the command line) keep a parts store valid.
+    The files are those of ``analysis/engine`` and the task's own module, wherever it lives;
+    the compiled C is keyed separately (:attr:`~analysis.engine.model.Model.code_hash`). They
+    are read once per process, on first use, so that the key is the code this run computes
+    with (its workers are forked from it): an edit during a run takes effect, and keys a new
+    store, at the next run. Edits elsewhere (figures, options, the report) keep a store.
 
     Parameters
     ----------
@@ -99,24 +96,33 @@ def computing_source_hash(task: Callable[..., Any]) -> str:
     str
         64 hex digits.
     """
-    root = Path(__file__).resolve().parent.parent
-    files = sorted(f for package in COMPUTING_PACKAGES for f in (root / package).rglob("*.py"))
-    module_file = getattr(sys.modules.get(task.__module__), "__file__", None)
-    if module_file is not None and Path(module_file).resolve() not in files:
-        files.append(Path(module_file).resolve())
+    return hashlib.sha256(f"{_engine_digest()}\0{_module_digest(task.__module__)}".encode()).hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _engine_digest() -> str:
+    """SHA-256 over the engine package's Python files (names and contents), read once."""
+    root = Path(__file__).resolve().parent
     digest = hashlib.sha256()
-    for path in files:
-        stat = path.stat()
-        name = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
-        digest.update(f"{name}\0{_file_digest(str(path), stat.st_mtime_ns, stat.st_size)}\0".encode())
+    for path in sorted(root.rglob("*.py")):
+        if path.is_file() and not path.is_symlink():  # not an editor's lock file (a dangling link)
+            digest.update(f"{path.relative_to(root).as_posix()}\0{_digest(path)}\0".encode())
     return digest.hexdigest()
 
 
-@functools.lru_cache(maxsize=1024)
-def _file_digest(path: str, mtime_ns: int, size: int) -> str:
-    """SHA-256 of one file's bytes (cached while its modification time and size stay the same)."""
-    del mtime_ns, size  # they only key the cache
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+@functools.cache
+def _module_digest(module: str) -> str:
+    """SHA-256 of a module's source file, read once ("" for a module without one)."""
+    path = getattr(sys.modules.get(module), "__file__", None)
+    return _digest(Path(path)) if path is not None and Path(path).is_file() else ""
+
+
+def _digest(path: Path) -> str:
+    """SHA-256 of one file's bytes ("" when it cannot be read)."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return ""
 
 
 def _task_name(fn: Callable[..., Any]) -> str:
@@ -595,6 +601,7 @@ def run(
     workdir = Path(workdir)
     with exclusive_lock(workdir / LOCK_NAME, what=f"the output directory {workdir}", log=LOG.warning):
         store = PartStore(parts_directory(sweep, workdir), log=LOG.warning)
+        _warn_of_other_stores(sweep.name, store.directory)
         try:
             if isinstance(sweep, Sweep):
                 frame, keys = _run_independent(sweep, store, executor, progress)
@@ -618,6 +625,17 @@ def run(
         if not keep_parts:
             store.remove()
     return frame
+
+
+def _warn_of_other_stores(name: str, directory: Path) -> None:
+    """Say where stores of a sweep of the same name lie under other keys (they are not resumed)."""
+    others = sorted(d.name for d in directory.parent.glob(f"{name}-*") if d.is_dir() and d != directory)
+    if others:
+        LOG.warning(
+            f"{name}: {len(others)} store(s) of a sweep of this name under another key (other code, parameters, "
+            f"values or protocol) are not resumed: {', '.join(others)} in {directory.parent}; delete them to free "
+            "the space"
+        )
 
 
 def parts_directory(sweep: Sweep | Continuation, workdir: Path | str) -> Path:

@@ -189,9 +189,10 @@ def test_points_stored_by_another_release_are_computed_again(duffing, tmp_path, 
     pd.testing.assert_frame_equal(old, new)  # the same code: the same table
 
 
-def test_an_edit_to_the_python_that_computes_a_point_changes_the_key(duffing, tmp_path, monkeypatch):
+def test_an_edit_to_the_python_that_computes_a_point_changes_the_key(duffing, tmp_path, monkeypatch, caplog):
     """Within one version, an edit to the task's module or to the engine's Python (an estimator)
-    keys a new parts store; an edit elsewhere in the package (the paper's report) does not."""
+    keys a new parts store in the next process; an edit elsewhere (a figure) does not. Within a
+    process the key stays that of the code it loaded (its workers compute with that code)."""
     from analysis.engine import sweeps
 
     module = tmp_path / "edited_tasks.py"
@@ -199,26 +200,33 @@ def test_an_edit_to_the_python_that_computes_a_point_changes_the_key(duffing, tm
     monkeypatch.syspath_prepend(str(tmp_path))
     import edited_tasks
 
-    def key() -> str:
-        sweep = Sweep("s", duffing, duffing.default_params(), {"c": [0.1]}, edited_tasks.duffing_section)
-        return sweep.key()
+    def key(*, new_process: bool = True) -> str:
+        if new_process:  # what a new process reads
+            sweeps._engine_digest.cache_clear()
+            sweeps._module_digest.cache_clear()
+        return Sweep("s", duffing, duffing.default_params(), {"c": [0.1]}, edited_tasks.duffing_section).key()
 
     before = key()
     assert key() == before  # the same code: the same store
     module.write_text(module.read_text() + "\n# an edit\n")
+    assert key(new_process=False) == before  # this process still computes with the code it loaded
     edited_module = key()
     assert edited_module != before
-    digest = sweeps._file_digest
-
-    def engine_edited(path: str, mtime_ns: int, size: int) -> str:
-        return "edited" if Path(path).name == "lyapunov.py" else digest(path, mtime_ns, size)
-
-    monkeypatch.setattr(sweeps, "_file_digest", engine_edited)
+    digest = sweeps._digest
+    monkeypatch.setattr(sweeps, "_digest", lambda path: "edited" if path.name == "lyapunov.py" else digest(path))
     assert key() != edited_module
-    monkeypatch.setattr(
-        sweeps, "_file_digest", lambda path, *a: "edited" if Path(path).name == "report.py" else digest(path, *a)
-    )
+    monkeypatch.setattr(sweeps, "_digest", lambda path: "edited" if path.name == "plotting.py" else digest(path))
     assert key() == edited_module
+    (Path(sweeps.__file__).parent / ".#lyapunov.py").symlink_to("nowhere")  # an editor's lock file
+    try:
+        assert key() == edited_module
+    finally:
+        (Path(sweeps.__file__).parent / ".#lyapunov.py").unlink()
+    (tmp_path / ".parts" / "duffing_c-0123456789ab").mkdir(parents=True)  # a store under another key
+    with caplog.at_level(logging.WARNING, logger="analysis.sweeps"):
+        run(section_sweep(duffing, {"periods": 10, "keep": 2}), workdir=tmp_path, executor=cf.ThreadPoolExecutor(1),
+            progress=False)  # fmt: skip
+    assert any("duffing_c-0123456789ab" in r.getMessage() and "not resumed" in r.getMessage() for r in caplog.records)
 
 
 def test_sidecar_contents(duffing, tmp_path):
