@@ -792,8 +792,8 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
         (["bifurcation", "--param", "f", "--start", "3", "--stop", "3", "--num", "3"],
          "--start 3, --stop 3, --num 3: several values need two different ends"),
         (["chaos-map", "--x-start", "3", "--x-stop", "4", "--x-num", "1"], "--x-start 3, --x-stop 4, --x-num 1"),
-        (["frequency-response", "--start", "3", "--stop", "3.2", "--step", "5"],
-         "--step 5.0: wider than the range --start 3.0 .. --stop 3.2"),
+        (["frequency-response", "--start", "3", "--stop", "3.2", "--step", "0.3"],
+         "--step 0.3: wider than the range --start 3.0 .. --stop 3.2"),  # was 3.0 and 3.3, beyond --stop
         (["time-history", "--duration", "1", "--dt", "2"], "dt=2.0: the sampling interval exceeds duration=1.0 s"),
     ],
 )  # fmt: skip

@@ -156,7 +156,7 @@ STEP_COLUMNS = ("max_abs", "strobe_spread", "transient_periods", "measure_period
 
 
 def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...]:
-    """``start, start + step, ..., stop`` (rounded to 10 decimals), for ``start < stop``.
+    """``start, start + step, ...`` up to ``stop`` (rounded to 10 decimals), for ``start < stop``.
 
     Parameters
     ----------
@@ -174,7 +174,7 @@ def frequency_values(start: float, stop: float, step: float) -> tuple[float, ...
     """
     if not (math.isfinite(start) and math.isfinite(stop) and stop > start and step > 0):
         raise ValueError(f"--start {start}, --stop {stop}, --step {step}: need finite start < stop and step > 0")
-    n = round((stop - start) / step) + 1
+    n = math.floor((stop - start) / step + 1e-6) + 1  # never beyond stop (by more than 1e-6 of a step)
     if n < 2:
         raise ValueError(
             f"--step {step}: wider than the range --start {start} .. --stop {stop}, which it would cut to one"
