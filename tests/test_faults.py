@@ -792,6 +792,8 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
         (["bifurcation", "--param", "f", "--start", "3", "--stop", "3", "--num", "3"],
          "--start 3, --stop 3, --num 3: several values need two different ends"),
         (["chaos-map", "--x-start", "3", "--x-stop", "4", "--x-num", "1"], "--x-start 3, --x-stop 4, --x-num 1"),
+        (["bifurcation", "--param", "f", "--start", "3", "--stop", "3.0000000000001", "--num", "3"],
+         "--num 3: several values need two different ends"),  # three values of 3.0 after rounding to 12 digits
         (["frequency-response", "--start", "3", "--stop", "3.2", "--step", "0.3"],
          "--step 0.3: wider than the range --start 3.0 .. --stop 3.2"),  # was 3.0 and 3.3, beyond --stop
         (["time-history", "--duration", "1", "--dt", "2"], "dt=2.0: the sampling interval exceeds duration=1.0 s"),
@@ -802,6 +804,16 @@ def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, need
     assert_one_error(capsys.readouterr().err, argv[0], needle)
     left = [p.name for p in (tmp_path / "out").iterdir()] if (tmp_path / "out").exists() else []
     assert left in ([], [".halfcar.lock"])  # refused before any work
+
+
+def test_one_value_may_be_given_by_one_end():
+    """``--num 1`` with only ``--start`` (or ``--stop``) is that value, not the spec's range's other end."""
+    from analysis.studies.bifurcation import sweep_values
+
+    model = load_model("halfcar")
+    assert sweep_values(model, "alpha", 20.0, None, 1, True) == (round(math.radians(20.0), 12),)
+    assert sweep_values(model, "alpha", None, 30.0, 1, True) == (round(math.radians(30.0), 12),)
+    assert len(sweep_values(model, "alpha", None, None, 5, True)) == 5  # the spec's range
 
 
 def test_spec_file_errors_and_argument_errors(tmp_path, capsys):

@@ -628,6 +628,8 @@ def sweep_values(
     if degrees and unit != "rad":
         raise ValueError(f"{flags[2]}: {param} is in {unit or 'no unit'}, not an angle in rad")
     declared = model.sweep_range(param)
+    if num == 1 and (start is None) != (stop is None):  # one value: the end given
+        start = stop = start if start is not None else stop
     if start is None or stop is None:
         if declared is None:
             raise ValueError(
@@ -636,13 +638,13 @@ def sweep_values(
         scale = 180.0 / math.pi if degrees else 1.0
         start = declared[0] * scale if start is None else start
         stop = declared[1] * scale if stop is None else stop
-    if (num > 1) == (start == stop):
+    factor = math.pi / 180 if degrees else 1.0
+    values = linspace(start * factor, stop * factor, num)
+    if len(set(values)) != num or (num == 1 and start != stop):
         raise ValueError(
             f"{flags[0]} {start:g}, {flags[1]} {stop:g}, {flags[3]} {num}: several values need two different "
             "ends, and one value one end"
         )
-    factor = math.pi / 180 if degrees else 1.0
-    values = linspace(start * factor, stop * factor, num)
     check_sweep_ends(model, param, values)
     return values
 
