@@ -147,12 +147,13 @@ def relaxation_time(model: Any, params: Mapping[str, float] | None = None) -> fl
 
     The eigenvalues are those of the Jacobian at the zero state (the static equilibrium) and
     t = 0; eigenvalues with no decay are left out: ``Re lambda = 0`` (an undamped direction),
-    or within rounding of it, ``|Re lambda| <= 10 sqrt(eps) max |lambda|``. A body with no
-    restoring force (a wheel off the road at t = 0, as the contact car's is when the road
-    starts below its tyre) has a defective zero eigenvalue, and rounding errors of order
+    and eigenvalues zero within rounding, ``|lambda| <= 10 sqrt(eps) max |lambda|``. A body
+    with no restoring force (a wheel off the road at t = 0, as the contact car's is when the
+    road starts below its tyre) has a defective zero eigenvalue, and rounding errors of order
     ``eps max |lambda|^2`` in the cancelling stiffness terms split it into ``+-sqrt`` of
-    that: it would otherwise read as a decay time of 1e6 s or more. A transient from rest
-    shrinks like ``exp(-t / tau)`` at best.
+    that: it would otherwise read as a decay time of 1e6 s or more. A slow decay of a mode
+    that oscillates (``|lambda|`` not small) is kept, however stiff the rest of the model. A
+    transient from rest shrinks like ``exp(-t / tau)`` at best.
 
     Parameters
     ----------
@@ -168,9 +169,9 @@ def relaxation_time(model: Any, params: Mapping[str, float] | None = None) -> fl
     """
     eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(model.n_state), params))
     eigenvalues = eigenvalues[np.isfinite(eigenvalues)]
-    rates = np.abs(eigenvalues.real)
-    rounding = 10.0 * math.sqrt(np.finfo(float).eps) * float(np.abs(eigenvalues).max(initial=0.0))
-    rates = rates[rates > max(rounding, 1e-12)]
+    zero = 10.0 * math.sqrt(np.finfo(float).eps) * float(np.abs(eigenvalues).max(initial=0.0))
+    rates = np.abs(eigenvalues.real)[np.abs(eigenvalues) > zero]
+    rates = rates[rates > 1e-12]
     return float(1.0 / rates.min()) if rates.size else float("nan")
 
 

@@ -89,6 +89,10 @@ def test_the_relaxation_time_is_the_slowest_decay_and_leaves_out_a_free_body_spl
         pytest.approx(2e3, rel=1e-9)
     )
     assert np.isnan(relaxation_time(_Linear(np.array([[0.0, 1.0], [-k, 0.0]])), None))  # nothing decays
+    # beside a stiff part (|lambda| = 1e4), a slow oscillation decaying at 1e-3 1/s is a real decay
+    stiff, gentle = np.array([[0.0, 1.0], [-1e8, -10.0]]), np.array([[0.0, 1.0], [-1.0, -2e-3]])
+    pair = np.block([[stiff, np.zeros((2, 2))], [np.zeros((2, 2)), gentle]])
+    assert relaxation_time(_Linear(pair), None) == pytest.approx(1e3, rel=1e-6)
 
 
 def test_the_contact_car_whose_rear_tyre_starts_off_the_road_relaxes_like_its_damped_modes():
