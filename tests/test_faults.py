@@ -787,7 +787,8 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
         (["chaos-map", "--model", "duffing", "--x", "w", "--y", "F"],
          "give --x-start and --x-stop: model 'duffing' declares no sweep range for 'w'"),  # named --start
         (["timeseries", "--workers", "1", "--samples", "2000", "--discard", "10", "--coordinate", "theta"],
-         "theta, 2000 samples: no scaling region"),  # said only "pass fit_range", an API argument
+         "theta, 2000 samples: no scaling region: too few points for min_pairs, or C(r) saturates: take more "
+         "samples (--samples"),  # said only "pass fit_range", an API argument
         # ranges that are not ones ran silently: three identical points, --stop ignored, one frequency, one sample
         (["bifurcation", "--param", "f", "--start", "3", "--stop", "3", "--num", "3"],
          "--start 3, --stop 3, --num 3: several values need two different ends"),

@@ -526,14 +526,20 @@ def diagnostics_study(
     return writer.result(table=table, series=series, exact=exact, protocol_meta=meta)
 
 
+#: How the estimators say that they found no region to fit (their API's remedy follows it).
+NO_FIT_REGION = "; pass fit_range"
+
+
 def _diagnosed(coordinate: str, future: Any, protocol: SeriesProtocol) -> dict[str, Any]:
     """One coordinate's diagnostics; an estimator that finds no fit region names the coordinate and the remedy."""
     try:
         return dict(future.result())
     except ValueError as error:
+        if NO_FIT_REGION not in str(error):
+            raise
         raise ValueError(
-            f"{coordinate}, {protocol.samples} samples: {error}; or take more samples (--samples; the "
-            "paper's protocol has 100000)"
+            f"{coordinate}, {protocol.samples} samples: {str(error).replace(NO_FIT_REGION, '')}: take more samples "
+            "(--samples, default 100000)"
         ) from error
 
 
