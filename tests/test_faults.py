@@ -625,13 +625,13 @@ def test_the_ladder_refuses_its_lambda1_history_before_its_reference_sections(mo
         raise AssertionError("the reference sections ran before the refusal")
 
     monkeypatch.setattr(convergence, "_references", no_references)
-    with pytest.raises(OutputTooLargeError, match=r"n_periods=40000 \(the averaging periods\), qr_every=1"):
+    with pytest.raises(OutputTooLargeError, match=r"lyapunov_periods=40000 \(--lyapunov-periods\): .* At most"):
         convergence.convergence_ladder(duffing, None, lyapunov_periods=40_000)
-    with pytest.raises(ValueError, match=r"n_periods=0: must be a positive integer"):
+    with pytest.raises(ValueError, match=r"lyapunov_periods=0 \(--lyapunov-periods\): must be a positive integer"):
         convergence.convergence_ladder(duffing, None, lyapunov_periods=0)
     with pytest.raises(AssertionError, match="reference sections ran"):  # 32000 fit: the ladder goes on
         convergence.convergence_ladder(duffing, None, lyapunov_periods=32_000)
-    with pytest.raises(ValueError, match=r"keep=20: must be an integer in 1..n_periods \(10\)"):
+    with pytest.raises(ValueError, match=r"n_periods=10 \(--section-periods\), keep=20 \(--keep\): keep must be"):
         convergence.convergence_ladder(duffing, None, n_periods=10, keep=20)  # was a table of 20 rows
 
 

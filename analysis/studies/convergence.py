@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..engine.integrate import Grid, Segment, check_periods, initial_state, run_segment
+from ..engine.integrate import Grid, OutputTooLargeError, Segment, check_periods, initial_state, run_segment
 from ..engine.lyapunov import check_protocol, lyapunov_spectrum
 from ..engine.model import Model
 from ..engine.solver import Solver
@@ -159,8 +159,7 @@ def convergence_ladder(
     p = model.params(params)
     periodic_p = model.params(p, **periodic) if periodic is not None else None
     column = model.state_names.index(coordinate or model.section_coordinate)
-    check_periods(n_periods, keep)  # before any work
-    check_protocol(model, n_transient_periods=200, n_periods=lyapunov_periods, n_exponents=1)
+    _check_ladder(model, n_periods, keep, lyapunov_periods)  # before any work
     ref = _references(model, p, periodic_p, column, n_periods, keep)
     settings = [Solver("dop853", r, r * 1e-2) for r in rtols]
     settings += [Solver("dop853", r, r * 1e-2, singular=True) for r in singular_rtols]
@@ -189,6 +188,26 @@ def convergence_ladder(
         }
     )
     return pd.DataFrame(rows)
+
+
+def _check_ladder(model: Model, n_periods: int, keep: int, lyapunov_periods: int) -> None:
+    """Refuse the ladder's protocol before its references run, naming its own arguments (and options)."""
+    try:
+        check_periods(n_periods, keep)
+    except ValueError as error:
+        raise ValueError(
+            f"n_periods={n_periods!r} (--section-periods), keep={keep!r} (--keep): keep must be an integer in "
+            f"1..n_periods ({error})"
+        ) from None
+    if int(lyapunov_periods) != lyapunov_periods or lyapunov_periods < 1:
+        raise ValueError(f"lyapunov_periods={lyapunov_periods!r} (--lyapunov-periods): must be a positive integer")
+    try:
+        check_protocol(model, n_transient_periods=200, n_periods=lyapunov_periods, n_exponents=1)
+    except OutputTooLargeError as error:
+        raise OutputTooLargeError(
+            f"lyapunov_periods={lyapunov_periods} (--lyapunov-periods): lambda_1's running estimates would not fit "
+            f"in memory; the spectrum says: {error}"
+        ) from None
 
 
 def _references(
