@@ -892,10 +892,11 @@ def test_a_report_of_a_directory_without_tables_is_refused(tmp_path, capsys):
     other.mkdir()
     pd.DataFrame({"x": [1.0]}).to_csv(other / "chaos_map_f_alpha.csv", index=False)
     assert cli_main(["report", "--out", str(other)]) == 2
-    assert_one_error(
-        capsys.readouterr().err, "report", "holds no tables of `halfcar paper` (none of frequency_response"
-    )
+    assert_one_error(capsys.readouterr().err, "report", "holds no tables of `halfcar paper` from which a claim")
     assert sorted(p.name for p in other.iterdir()) == ["chaos_map_f_alpha.csv"]
+    pd.DataFrame({"f": [1.0]}).to_csv(other / "frequency_response.csv", index=False)  # without its jumps: no claim
+    assert cli_main(["report", "--out", str(other)]) == 2
+    assert_one_error(capsys.readouterr().err, "report", "from which a claim is computed")
 
 
 def test_a_closed_stdout_ends_the_run_quietly():

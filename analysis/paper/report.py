@@ -155,20 +155,8 @@ def _alpha_sweep(out: Path, suffix: str) -> pd.DataFrame | None:
     return with_pitch_range(per_value, section) if per_value is not None and section is not None else None
 
 
-#: The tables the claims are computed from (:func:`gather_claims`); a directory needs one of them.
-CLAIM_TABLES = (
-    "frequency_response",
-    "frequency_response_jumps",
-    "lyapunov_spectrum",
-    "lyapunov_c_r2u",
-    "lyapunov_alpha",
-    "bifurcation_alpha",
-    "timeseries_table",
-)
-
-
 def require_tables(out: Path) -> None:
-    """Refuse a directory that holds no table of ``halfcar paper`` that the claims read (a report of nothing).
+    """Refuse a directory from whose tables no claim can be computed (a report of nothing).
 
     Parameters
     ----------
@@ -178,13 +166,13 @@ def require_tables(out: Path) -> None:
     Raises
     ------
     FileNotFoundError, ValueError
-        ``out`` is missing, or holds neither ``run.json`` nor any of :data:`CLAIM_TABLES`.
+        ``out`` is missing, or holds neither ``run.json`` nor the tables of any claim.
     """
     if not out.is_dir():
         raise FileNotFoundError(f"no directory {out}: run `halfcar paper --out {out}` first")
-    if not (out / "run.json").exists() and not any(find_table(out / stem) is not None for stem in CLAIM_TABLES):
+    if not (out / "run.json").exists() and not gather_claims(out):
         raise ValueError(
-            f"{out} holds no tables of `halfcar paper` (none of {', '.join(CLAIM_TABLES)}): "
+            f"{out} holds no tables of `halfcar paper` from which a claim is computed: "
             f"run `halfcar paper --out {out}` first"
         )
 
@@ -205,7 +193,7 @@ def build_report(out: Path | str) -> tuple[Path, Path]:
     Raises
     ------
     FileNotFoundError, ValueError
-        ``out`` is missing, or holds neither ``run.json`` nor any of :data:`CLAIM_TABLES`.
+        ``out`` is missing, or holds neither ``run.json`` nor the tables of any claim.
     """
     out = Path(out)
     require_tables(out)
