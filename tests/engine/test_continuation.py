@@ -270,3 +270,38 @@ def test_period_doubling_branch_switching(halfcar):
     half, _, _ = shoot(halfcar, p, orbit.y0, 1, monodromy=False)
     assert np.max(np.abs(half - orbit.y0)) > 1e-4  # not the period-1 orbit counted twice
     assert period_of(poincare(halfcar, p, 4, 4, y0=orbit.y0).y, rtol=1e-6) == 2
+
+
+def test_the_corrector_returns_the_exact_jacobian_at_its_orbit_with_one_forward_difference_per_step(
+    duffing_branch, monkeypatch
+):
+    """Each Newton step costs one shot with the monodromy and one without (a forward difference in
+    the parameter); the converged orbit two without (central differences), so that the returned
+    Jacobian is the exact one at the returned z: its last column equals the central difference
+    there, computed independently, and its first n columns ``(M - I) s_y``."""
+    import analysis.engine.continuation as cont_module
+
+    model, branch = duffing_branch
+    orbit = branch.orbits[len(branch.orbits) // 2]
+    cont = cont_module._Continuer(model, model.params(DUFFING), "w", 1, np.maximum(orbit.amplitude, 1e-3), 0.5, 1e-9)
+    state = cont.start(orbit, +1.0)
+    shots = {"M": 0, "plain": 0}
+    real_shoot = cont_module.shoot
+
+    def counted(*args, **kwargs):
+        shots["M" if kwargs.get("monodromy", True) else "plain"] += 1
+        return real_shoot(*args, **kwargs)
+
+    monkeypatch.setattr(cont_module, "shoot", counted)
+    z, found, jac, iterations = cont.correct(state.z + 0.02 * state.tangent, state.tangent)
+    assert iterations >= 2 and shots == {"M": iterations, "plain": (iterations - 1) + 2}
+    monkeypatch.setattr(cont_module, "shoot", real_shoot)
+    y, value = cont.unscale(z)
+    delta = 1e-6 * max(abs(value), 1.0)
+    plus = shoot(model, cont.params(value + delta), y, 1, monodromy=False)[0]
+    minus = shoot(model, cont.params(value - delta), y, 1, monodromy=False)[0]
+    np.testing.assert_allclose(jac[:, -1], (plus - minus) / (2 * delta) * cont.s_p, rtol=1e-12, atol=0)
+    monodromy = shoot(model, cont.params(value), y, 1)[1]
+    np.testing.assert_allclose(jac[:, :-1], (monodromy - np.eye(len(y))) * cont.s_y[None, :], rtol=1e-12, atol=1e-15)
+    assert found.value == value and np.array_equal(found.y0, y)  # the orbit is the one at z
+    np.testing.assert_allclose(found.monodromy, monodromy, rtol=1e-12, atol=1e-15)
