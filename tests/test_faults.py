@@ -797,7 +797,8 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "--num 3: several values need two different ends"),  # three values of 3.0 after rounding to 12 digits
         (["frequency-response", "--start", "3", "--stop", "3.2", "--step", "0.3"],
          "--step 0.3: wider than the range --start 3.0 .. --stop 3.2"),  # was 3.0 and 3.3, beyond --stop
-        (["time-history", "--duration", "1", "--dt", "2"], "dt=2.0: the sampling interval exceeds duration=1.0 s"),
+        (["time-history", "--duration", "1", "--dt", "2"],
+         "dt=2.0 (--dt): the sampling interval exceeds duration=1.0 s (--duration)"),
     ],
 )  # fmt: skip
 def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, needle):

@@ -60,7 +60,9 @@ def time_history(
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"dt={dt!r}: the sampling interval must be a positive number of seconds")
     if step > duration:
-        raise ValueError(f"dt={step!r}: the sampling interval exceeds duration={duration!r} s (one sample)")
+        raise ValueError(
+            f"dt={step!r} (--dt): the sampling interval exceeds duration={duration!r} s (--duration): one sample"
+        )
     n = math.floor(duration / step + 1e-9) + 1
     check_samples(model, n, step, interval=True)  # before the transient is integrated
     t0 = discard_periods * period
@@ -151,7 +153,7 @@ def time_history_study(
     protocol = {
         "discard_periods": discard_periods,
         "duration_s": duration,
-        "dt": float(frame["t"].iloc[1] - frame["t"].iloc[0]) if len(frame) > 1 else dt,
+        "dt": float(frame["t"].iloc[1] - frame["t"].iloc[0]),  # at least two samples
         "solver": solver.as_dict(),
     }
     writer.table("time_history", frame, protocol)
