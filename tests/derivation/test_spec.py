@@ -13,11 +13,11 @@ from derivation.spec import ModelSpec, SpecError
 from derivation.statics import static_deflections
 
 
-def oscillator():
-    spec = ModelSpec("osc", title="test oscillator", spring_units="si")
+def oscillator(name: str = "osc", f_default: float = 1.0):
+    spec = ModelSpec(name, title="test oscillator", spring_units="si")
     m = spec.parameter("m", 2.0, "kg", "mass", kind="mass")
     k = spec.parameter("k", 50.0, "N/m", "stiffness", kind="stiffness")
-    f = spec.parameter("f", 1.0, "Hz", "forcing frequency", kind="frequency")
+    f = spec.parameter("f", f_default, "Hz", "forcing frequency", kind="frequency")
     x = spec.coordinate("x", "m", "height")
     spec.point_mass("mass", m, x)
     spec.spring("spring", k, 1, upper=x, lower=0)
@@ -106,14 +106,8 @@ def test_a_forcing_period_that_is_not_a_positive_time_at_the_parameters_given_is
     from analysis import poincare
     from analysis.engine.model import ParameterError, model_from_spec
 
-    spec = ModelSpec("osc_shifted", title="test oscillator", spring_units="si")
-    m = spec.parameter("m", 2.0, "kg", "mass", kind="mass")
-    k = spec.parameter("k", 50.0, "N/m", "stiffness", kind="stiffness")
-    f = spec.parameter("f", 2.0, "Hz", "forcing frequency", kind="frequency")
-    x = spec.coordinate("x", "m", "height")
-    spec.point_mass("mass", m, x)
-    spec.spring("spring", k, 1, upper=x, lower=0)
-    spec.forcing_period = 1 / (f - 1)  # 1 s at the default
+    spec = oscillator("osc_shifted", f_default=2.0)
+    spec.forcing_period = 1 / (spec.parameters[2].symbol - 1)  # 1 s at the default
     model = model_from_spec(spec)
     assert model.forcing_period(None) == 1.0
     with pytest.raises(ParameterError, match=r"T = -2\.0 s at these parameters \(the spec's forcing_period = "):
