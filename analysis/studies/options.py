@@ -40,7 +40,7 @@ def out_path(text: str) -> str:
         The value.
     """
     if not text.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: give a path (a directory is created when missing)")
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: give a path")
     return text
 
 
