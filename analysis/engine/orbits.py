@@ -23,11 +23,11 @@ APPROACH_BOUND = 10.0
 APPROACH_MIN_ROWS = 40
 
 
-def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float = 1e-3) -> int:
+def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float = 1e-3, atol: float = 0.0) -> int:
     """The period of a sequence of strobe states in forcing periods, or 0 if none is found.
 
     The period is the smallest n with ``y(k + n) = y(k)`` for every k (to ``rtol`` of each
-    column's largest ``|y|``); or a divisor d of that n when the window is still approaching a
+    column's largest ``|y|``, and never finer than ``atol``); or a divisor d of that n when the window is still approaching a
     period-d orbit: the stride-d mismatch is small (within :data:`APPROACH_BOUND` ``* rtol``)
     and shrinks towards zero, not towards a nearby orbit: the largest values of the window's
     four quarters decrease as a geometric sequence does, and its limit (Aitken's
@@ -47,6 +47,12 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
         Tolerance relative to each column's largest ``|value|``. The default is plotting
         resolution: after 1190 transient periods a periodic section of the half-car has
         settled to about 1e-3, not to the integration error.
+    atol
+        The absolute tolerance the states were integrated to: a column whose strobe values
+        all lie within ``atol / rtol`` of zero is compared to ``atol``, not to ``rtol`` of
+        its largest value, which is then integration error. (In a quasi-static response the
+        road is at zero at every strobe time, and so are the positions, to 1e-10 of motions of
+        centimetres; their stride-1 mismatch, relative to their largest value, is about 1.)
 
     Returns
     -------
@@ -57,7 +63,7 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
     n_rows = len(samples)
     if n_rows < 2 or not np.all(np.isfinite(samples)):
         return 0
-    scale = np.abs(samples).max(axis=0) + 1e-12
+    scale = np.maximum(np.abs(samples).max(axis=0), atol / rtol if atol > 0 else 0.0) + 1e-12
     limit = max_period if max_period is not None else n_rows // 2
     for n in range(1, min(limit, n_rows - 1) + 1):
         if np.all(np.abs(samples[n:] - samples[:-n]) <= rtol * scale):

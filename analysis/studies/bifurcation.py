@@ -240,7 +240,7 @@ def short_protocol(
     )
 
 
-def split_bifurcation(frame: pd.DataFrame, param: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+def split_bifurcation(frame: pd.DataFrame, param: str, *, atol: float = 0.0) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The sweep's rows -> (section table ``param, value, strobe_index, states``, per-value lambda_1 table).
 
     Parameters
@@ -249,6 +249,9 @@ def split_bifurcation(frame: pd.DataFrame, param: str) -> tuple[pd.DataFrame, pd
         The sweep's table.
     param : str
         The swept parameter.
+    atol : float, optional
+        The sweep's absolute tolerance, the finest difference of strobe states
+        :func:`~analysis.engine.orbits.period_of` resolves.
 
     Returns
     -------
@@ -271,7 +274,7 @@ def split_bifurcation(frame: pd.DataFrame, param: str) -> tuple[pd.DataFrame, pd
     grouped = by_value[states]
     spread = grouped.max() - grouped.min()
     per_value["section_spread"] = spread.max(axis=1).to_numpy()
-    orbit_periods = by_value[states].apply(lambda g: period_of(g.to_numpy()))
+    orbit_periods = by_value[states].apply(lambda g: period_of(g.to_numpy(), atol=atol))
     per_value[ORBIT_PERIOD] = orbit_periods.to_numpy()
     if "lambda1" in per_value:
         per_value["motion"] = [
@@ -444,7 +447,7 @@ def _write_tables(
     """Split a bifurcation sweep's rows into its section and per-value tables, and write both."""
     lam = ["lambda1", "lambda1_stderr"] if lyapunov else []
     frame = with_columns(frame, [param, STROBE_INDEX, *model.state_names, *lam])
-    section, per_value = split_bifurcation(frame, param)
+    section, per_value = split_bifurcation(frame, param, atol=float(sweep.protocol["solver"]["atol"]))
     if degrees:
         for table in (section, per_value):
             _insert_degrees(table)

@@ -7,7 +7,8 @@ period, its first :data:`~analysis.engine.settle.ALIGN_PERIODS` periods left out
 into the flow; its standard error from 10 batch means), the strobe states are taken (for the
 period) and the running max ``|x|`` of every coordinate is recorded. The period of the attractor
 is that of :func:`analysis.engine.orbits.period_of`: the smallest n with y(k + n) = y(k) at the
-section for every kept k, to 1e-3 of each state's largest ``|value|`` (or a divisor of n that the
+section for every kept k, to 1e-3 of each state's largest ``|value|`` and at least the solver's
+``atol`` (or a divisor of n that the
 window is still converging to), or 0 ("none": quasi-periodic, chaotic or longer than half the
 window); the motion is then labelled as in
 :func:`analysis.engine.orbits.classify_motion` (chaotic only where lambda_1 exceeds three
@@ -177,7 +178,7 @@ def _measure(model: Model, params: dict[str, float], protocol: Mapping[str, Any]
         max_period=MAX_PERIOD,
     )
     lam, stderr = window.lambda1(model.forcing_period(params), align=int(protocol["lambda1_align"]))
-    orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2))
+    orbit = period_of(window.samples, max_period=min(MAX_PERIOD, keep // 2), atol=float(protocol["solver"]["atol"]))
     return {
         "window": window,
         "lambda1": lam,

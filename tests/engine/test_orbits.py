@@ -24,6 +24,20 @@ def test_period_detection():
     assert classify_motion(0, 0.01, 0.01) == "quasi-periodic or long period"
 
 
+def test_a_column_at_zero_within_the_integration_tolerance_is_compared_to_that_tolerance():
+    """A period-1 motion whose second column is 1e-11 noise at every strobe time (a position where the
+    road is at zero) is period-1 at the states' atol; a period-2 column of 1e-7, above that atol, stays
+    period-2; and without atol the noise column hides the period."""
+    rng = np.random.default_rng(1)
+    k = np.arange(40)
+    noise = np.c_[np.full(40, 5e-3), 1e-11 * rng.standard_normal(40)]
+    assert period_of(noise) == 0
+    assert period_of(noise, atol=1e-9) == 1
+    small_period_two = np.c_[np.full(40, 5e-3), 1e-7 * np.cos(np.pi * k)]
+    assert period_of(small_period_two, atol=1e-9) == 2
+    assert period_of(np.c_[noise[:, 1] + 1e-8 * np.cos(np.pi * k)], atol=1e-9) == 2
+
+
 def spiral_onto_period_two(rho: float, n: int = 250, amplitude: float = 3e-3) -> np.ndarray:
     """A period-2 orbit plus an approach that turns by 2 pi / 16 a period and shrinks by rho a period."""
     k = np.arange(n)

@@ -271,6 +271,26 @@ def test_an_angle_sweep_in_whole_degrees_tabulates_whole_degrees(tmp_path):
     assert sorted(result.tables["lyapunov_alpha"]["value_deg"]) == [30.0 * k for k in range(13)]
 
 
+def test_a_quasi_static_response_is_period_1_although_its_positions_at_the_strobe_times_are_integration_error(
+    tmp_path,
+):
+    """At f = 0.01 Hz and alpha = 0 the half-car follows the road quasi-statically, and the road is at zero at
+    every strobe time: the positions there are 1e-10 to 1e-11 m, their stride-1 mismatch as large, while the
+    motion is centimetres. The period is compared to the sweep's atol, and the label is period-1."""
+    import concurrent.futures as cf
+
+    from analysis.studies.bifurcation import SWEEP_SOLVER, bifurcation_study
+
+    result = bifurcation_study(
+        load_model("halfcar"), {"alpha": 0.0}, tmp_path, param="f", values=[0.01], periods=40, keep=20,
+        executor=cf.ThreadPoolExecutor(1), progress=False,
+    )  # fmt: skip
+    positions = result.tables["bifurcation_f"][["x_f", "x_r"]].abs().max()
+    assert (positions < 1e2 * SWEEP_SOLVER.atol).all()  # the case: zero at the strobe times, within the tolerance
+    per_value = result.tables["lyapunov_f"]
+    assert per_value["orbit_period"].tolist() == [1] and per_value["motion"].tolist() == ["period-1"]
+
+
 def test_a_settled_frequency_response_step_is_the_closed_form_steady_state(tmp_path):
     """The linear oscillator (Duffing with k3 ~ 0) settles within its dwell: the settled steps take the
     measured periods from the orbit, and give X = F / sqrt((k1 - w^2)^2 + (c w)^2) as max |x| (to the
