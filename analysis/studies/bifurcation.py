@@ -358,11 +358,12 @@ def bifurcation_figure(
     _section_panels(axes, model, section, coordinates, scale)
     if len(ok):
         k = ok[STROBE_INDEX].to_numpy()
-        axes[0].text(
-            0.0,
+        axes[0].text(  # right-aligned: the axis' offset text ("1e-10") takes the top left corner
+            1.0,
             1.01,
             f"at t = kT: the state once every forcing period T, k = {k.min()} ... {k.max()} periods from rest",
             transform=axes[0].transAxes,
+            ha="right",
             va="bottom",
             fontsize=8,
         )
@@ -424,8 +425,9 @@ def _lambda_panel(ax: Any, per_value: pd.DataFrame, scale: float) -> None:
             )  # fmt: skip
     ax.set_ylabel(r"$\lambda_1$ [1/s]")
     if np.isfinite(lam).any():  # room above the bars for the key
-        top, bottom = float(np.nanmax(lam + err)), float(np.nanmin(lam - err))
-        ax.set_ylim(min(bottom, 0.0) - 0.05 * (top - bottom), top + 0.55 * (top - min(bottom, 0.0)))
+        top, bottom = max(float(np.nanmax(lam + err)), 0.0), min(float(np.nanmin(lam - err)), 0.0)
+        span = (top - bottom) or 1.0  # one value of lambda_1 = 0 without error bars
+        ax.set_ylim(bottom - 0.05 * span, top + 0.55 * span)
         ax.legend(loc="upper left", fontsize=7, ncol=3, title="bars: ±3 standard errors", title_fontsize=7)
     ax.grid(True, alpha=0.25)
 

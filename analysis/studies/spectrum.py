@@ -57,7 +57,9 @@ def spectrum_tables(spectrum: LyapunovSpectrum) -> tuple[pd.DataFrame, pd.DataFr
     return table, spectrum.history
 
 
-def spectrum_figure(history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, title: str = "") -> list[Path]:
+def spectrum_figure(
+    history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, t_start: float, title: str = ""
+) -> list[Path]:
     """Running averages of the exponents against time, the leading ones enlarged, and the spectrum.
 
     The running averages start far from their limits (the first re-orthonormalisations); the
@@ -70,6 +72,9 @@ def spectrum_figure(history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, t
         The running estimates.
     table : pandas.DataFrame
         The spectrum table.
+    t_start : float
+        The time the averaging starts [s]: the x axis is the averaging time ``t - t_start``, so
+        that the first estimate, one re-orthonormalisation interval in, is on its log scale.
     stem : pathlib.Path
         The figure's path without suffix.
     title : str, optional
@@ -82,12 +87,21 @@ def spectrum_figure(history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, t
     """
     fig, grid = new_figure(1, 3, figsize=(15, 4.8), gridspec_kw={"width_ratios": [2.0, 1.4, 1.0]})
     ax, zoom, ax2 = grid[0]
-    t = (history["t"] - history["t"].iloc[0]).to_numpy()
+    t = (history["t"] - t_start).to_numpy()
     columns = [c for c in history.columns if c.startswith("lambda_")]
     settled = history[t >= 0.5 * t[-1]] if len(t) else history
     lam, err = table["nats_per_s"].to_numpy(dtype=float), table["stderr_nats_per_s"].fillna(0.0).to_numpy(dtype=float)
+    marker = "o" if len(t) < 10 else ""  # a history of a few re-orthonormalisations is a few points
     for j, col in enumerate(columns):
-        ax.plot(t, history[col], lw=0.9, color=f"C{j % 10}", label=rf"$\lambda_{{{j + 1}}}$ = {lam[j]:+.3f}")
+        ax.plot(
+            t,
+            history[col],
+            marker=marker,
+            ms=3,
+            lw=0.9,
+            color=f"C{j % 10}",
+            label=rf"$\lambda_{{{j + 1}}}$ = {lam[j]:+.3f}",
+        )
     lo, hi = float(settled[columns].min().min()), float(settled[columns].max().max())
     ax.set_ylim(lo - 0.12 * (hi - lo), hi + 0.12 * (hi - lo))
     ax.axhline(0, color="0.4", lw=0.7)
@@ -99,7 +113,7 @@ def spectrum_figure(history: pd.DataFrame, table: pd.DataFrame, stem: Path, *, t
     ax.set_title("(a) all exponents, axes set by the settled estimates", fontsize=10)
     leading = [j for j in range(len(columns)) if j < 2]
     for j in leading:
-        zoom.plot(t, history[columns[j]], lw=0.9, color=f"C{j}", label=rf"$\lambda_{{{j + 1}}}$")
+        zoom.plot(t, history[columns[j]], marker=marker, ms=3, lw=0.9, color=f"C{j}", label=rf"$\lambda_{{{j + 1}}}$")
         zoom.axhspan(lam[j] - 3 * err[j], lam[j] + 3 * err[j], color=f"C{j}", alpha=0.15, lw=0)
     if leading:
         values = settled[[columns[j] for j in leading]].to_numpy()
@@ -178,7 +192,7 @@ def spectrum_study(
     protocol: dict[str, Any] = dict(spectrum.protocol)
     writer.table("lyapunov_spectrum", table, protocol, columns=COLUMNS)
     writer.table("lyapunov_history", history, protocol, columns=history_columns(len(spectrum.exponents)))
-    writer.figure(spectrum_figure(history, table, writer.out / figure_stem, title=title))
+    writer.figure(spectrum_figure(history, table, writer.out / figure_stem, t_start=spectrum.t_start, title=title))
     return writer.result(spectrum=spectrum)
 
 

@@ -116,3 +116,41 @@ def test_a_periodic_poincare_section_is_drawn_as_its_points_not_as_a_cloud(monke
     lo, hi = ax_periodic.get_xlim()
     assert hi - lo == pytest.approx(2 * 0.02 * 0.01, rel=1e-3) and lo < 0.01 < hi
     assert ax_periodic.xaxis.get_major_formatter().get_useOffset() is False
+
+
+def test_one_value_without_error_bars_gets_a_lambda_axis_that_holds_it_and_zero(figures):
+    """A single lambda_1 without a standard error (a window too short for its batches) spans no range
+    of its own: the axis still holds the value and the zero line, with no matplotlib warning."""
+    import warnings
+
+    model = load_model("halfcar")
+    section = diagram(n_values=1)
+    per_value = pd.DataFrame(
+        {"value": [0.0], "lambda1": [-0.15], "lambda1_stderr": [np.nan], "motion": ["period-1"], "status": "ok"}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        bifurcation.bifurcation_figure(model, section, per_value, None, param="c_r2u", coordinates=("theta",))
+    bottom, top = figures[0].axes[-1].get_ylim()
+    assert bottom < -0.15 and top > 0.0
+
+
+def test_a_spectrum_of_one_period_is_drawn_as_points_on_its_log_time_axis(monkeypatch):
+    """One re-orthonormalisation: the running averages are one point each, at the averaging time of one
+    period (not at t - t[0] = 0, which a log axis cannot show)."""
+    import warnings
+
+    from analysis.engine.lyapunov import lyapunov_spectrum
+    from analysis.studies import spectrum
+
+    saved = []
+    monkeypatch.setattr(spectrum, "save", lambda fig, stem: saved.append(fig) or [])
+    model = load_model("duffing")
+    result = lyapunov_spectrum(model, None, n_transient_periods=0, n_periods=1)
+    table, history = spectrum.spectrum_tables(result)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spectrum.spectrum_figure(history, table, None, t_start=result.t_start)
+    line = saved[0].axes[0].lines[0]
+    period = model.forcing_period(None)
+    assert line.get_xdata() == pytest.approx([period]) and line.get_marker() == "o"
