@@ -46,6 +46,8 @@ from .lyapunov import batch_stderr
 from .model import Model
 from .solver import Solver
 
+#: Blocks of lambda_1's batch-means standard error (:meth:`Window.lambda1`).
+STDERR_BLOCKS = 10
 #: The fewest forcing periods between two tests for a settled orbit.
 MIN_WAIT = 20
 #: The longest period a run can settle on (``max_period``'s bound).
@@ -135,7 +137,7 @@ class Window:
     end: np.ndarray
     h: float = 0.0
 
-    def lambda1(self, period: float, n_blocks: int = 10, align: int = ALIGN_PERIODS) -> tuple[float, float]:
+    def lambda1(self, period: float, n_blocks: int = STDERR_BLOCKS, align: int = ALIGN_PERIODS) -> tuple[float, float]:
         """lambda_1 over the window after its alignment periods, and its batch-means standard error [1/s].
 
         The first ``align`` periods of the window (at most half of it: :func:`alignment_periods`)
@@ -172,6 +174,40 @@ class Window:
         aligned = float(self.history[align - 1, 1]) if align else 0.0
         stderr = batch_stderr(rows[:, 0], rows[:, 1:], n_blocks)[0]
         return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
+
+
+def stderr_shortfall(keep: int, align: int = ALIGN_PERIODS, n_blocks: int = STDERR_BLOCKS) -> str:
+    """Why a window of ``keep`` periods gives lambda_1 no standard error ("" when it gives one).
+
+    :meth:`Window.lambda1` needs two re-normalisations a block after the alignment periods:
+    ``keep - alignment_periods(keep) + 1 >= 2 n_blocks``, 29 periods at the defaults. Without
+    the error no point can be labelled chaotic (the label needs lambda_1 above three of them).
+
+    Parameters
+    ----------
+    keep : int
+        The window's periods.
+    align, n_blocks : int
+        As in :meth:`Window.lambda1`.
+
+    Returns
+    -------
+    str
+        The warning, naming ``--keep`` and the fewest periods that give the error.
+    """
+
+    def records(k: int) -> int:  # the history rows lambda1 batches: from the last alignment period on
+        a = alignment_periods(k, align)
+        return k - a + 1 if a else k
+
+    fewest = next(k for k in range(1, 2 * (n_blocks + align) + 2) if records(k) >= 2 * n_blocks)
+    if keep >= fewest:
+        return ""
+    after = f" after the first {alignment_periods(fewest, align)}" if align else ""
+    return (
+        f"--keep {keep}: lambda_1 gets no standard error from fewer than {fewest} kept periods ({n_blocks} blocks "
+        f"of two re-normalisations{after}), so lambda1_stderr is empty and no point is labelled chaotic"
+    )
 
 
 def alignment_periods(keep: int, align: int = ALIGN_PERIODS) -> int:

@@ -21,7 +21,7 @@ import pandas as pd
 
 from ..engine.model import Model
 from ..engine.orbits import CHAOTIC, ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, protocol_shortfalls
-from ..engine.settle import ALIGN_PERIODS, CANDIDATE, check_settle, check_window, measure_window
+from ..engine.settle import ALIGN_PERIODS, CANDIDATE, check_settle, check_window, measure_window, stderr_shortfall
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
@@ -525,6 +525,8 @@ def bifurcation_study(
     short = short_protocol(model, sweep.base, [{param: v} for v in values], periods=periods, keep=keep)
     if short:
         writer.warn(short)  # before the sweep, which may take hours
+    if lyapunov and stderr_shortfall(keep):
+        writer.warn(stderr_shortfall(keep))
     frame = writer.run(sweep, executor=executor, progress=progress)
     section, per_value = _write_tables(writer, model, sweep, frame, param, lyapunov=lyapunov, degrees=degrees)
     chosen = model.select(coordinates) if coordinates else (model.section_coordinate,)

@@ -33,7 +33,7 @@ import pandas as pd
 from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD, classify_motion, period_of, same_orbit
-from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window
+from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window, stderr_shortfall
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import COMMON, INTEGRATED, Column
@@ -587,6 +587,8 @@ def chaos_map_study(
     short = short_protocol(model, sweep.base, grid, periods=periods, keep=keep)
     if short:
         writer.warn(short)  # before the map, which may take hours
+    if stderr_shortfall(keep):
+        writer.warn(stderr_shortfall(keep))
     table = writer.run(sweep, executor=executor, progress=progress)
     table = with_columns(table, [x, y, *_measured(model, second_start)])  # every point failed: only its rows
     writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x, second_start))

@@ -210,3 +210,22 @@ def test_bad_window_is_named(models):
             measure_window(
                 model, model.params(LINEAR), SWEEP_SOLVER, periods=40, keep=10, settle=SETTLE, max_period=max_period
             )
+
+
+@pytest.mark.parametrize("align", [ALIGN_PERIODS, 0])
+def test_the_window_without_a_standard_error_is_the_one_the_shortfall_names(models, align):
+    """stderr_shortfall's bound is where Window.lambda1 starts to give an error: NaN one period below it,
+    finite at it (with and without alignment periods); the message names --keep and the bound."""
+    from analysis.engine.settle import stderr_shortfall
+
+    model = models["duffing"]
+    p = model.params(LINEAR)
+
+    def stderr(keep):
+        window = measure_window(model, p, SWEEP_SOLVER, periods=keep + 10, keep=keep)
+        return window.lambda1(model.forcing_period(p), align=align)[1]
+
+    bound = next(k for k in range(1, 60) if not stderr_shortfall(k, align=align))
+    assert math.isnan(stderr(bound - 1)) and math.isfinite(stderr(bound))
+    assert stderr_shortfall(bound - 1, align=align).startswith(f"--keep {bound - 1}:")
+    assert f"fewer than {bound} kept periods" in stderr_shortfall(bound - 1, align=align)

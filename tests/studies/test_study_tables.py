@@ -513,3 +513,23 @@ def test_a_map_axis_of_one_value_is_drawn_2_percent_of_the_value_wide_with_one_t
     xlim, xticks, ylim = drawn[0]
     assert xlim == pytest.approx(limits) and xticks == pytest.approx([value])
     assert ylim == pytest.approx((0.5, 5.0))  # cell edges halfway between 1, 2, 4 and as far beyond the ends
+
+
+def test_a_window_too_short_for_lambda_1_s_standard_error_is_said_before_the_sweep(tmp_path, caplog):
+    import concurrent.futures as cf
+    import logging
+
+    from analysis.studies.bifurcation import bifurcation_study
+
+    def messages(**protocol):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="analysis.studies"):
+            bifurcation_study(
+                load_model("duffing"), None, tmp_path, param="w", values=[0.8], periods=60,
+                executor=cf.ThreadPoolExecutor(1), progress=False, **protocol,
+            )  # fmt: skip
+        return " ".join(r.getMessage() for r in caplog.records)
+
+    assert "--keep 28: lambda_1 gets no standard error" in messages(keep=28)
+    assert "standard error" not in messages(keep=29)
+    assert "standard error" not in messages(keep=28, lyapunov=False)  # no lambda_1, nothing missing
