@@ -184,9 +184,12 @@ def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: boo
         f"{result.seconds:.1f} s" + (f", {failed} of {total} points failed" if failed else "")
     )
     if failed:
-        first = next(s["first_error"] for s in result.sweeps if s["failed"])
+        first = next(s for s in result.sweeps if s["failed"])
+        units = {s.get("unit", "points") for s in result.sweeps}
+        unit = units.pop() if len(units) == 1 else "points"
         raise CommandError(
-            f"{failed} of {total} points failed (first: {first}); the tables with their rows and messages are written"
+            f"{failed} of {total} {unit} failed (first: {first['first_error']}); the tables with their rows and "
+            "messages are written"
         )
     return 0
 

@@ -786,9 +786,6 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "--degrees: f is in Hz, not an angle in rad"),
         (["chaos-map", "--model", "duffing", "--x", "w", "--y", "F"],
          "give --x-start and --x-stop: model 'duffing' declares no sweep range for 'w'"),  # named --start
-        (["timeseries", "--workers", "1", "--samples", "2000", "--discard", "10", "--coordinate", "theta"],
-         "theta, 2000 samples: no scaling region: too few points for min_pairs, or C(r) saturates: take more "
-         "samples (--samples"),  # said only "pass fit_range", an API argument
         # ranges that are not ones ran silently: three identical points, --stop ignored, one frequency, one sample
         (["bifurcation", "--param", "f", "--start", "3", "--stop", "3", "--num", "3"],
          "--start 3, --stop 3, --num 3: several values need two different ends"),
@@ -806,6 +803,34 @@ def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, need
     assert_one_error(capsys.readouterr().err, argv[0], needle)
     left = [p.name for p in (tmp_path / "out").iterdir()] if (tmp_path / "out").exists() else []
     assert left in ([], [".halfcar.lock"])  # refused before any work
+
+
+def test_an_estimate_that_finds_nothing_keeps_the_others_and_says_what_to_do(tmp_path, capsys):
+    """2000 samples of theta are too few for D2's scaling region (the estimator raises on that series by
+    itself) and for Rosenstein's 10 s horizon, not for the delay, the dimension or Wolf's estimate: the
+    row holds those, equal to the estimators' own results on the series, with status and message; the
+    exit status is 1, and no message names an API argument."""
+    from analysis.engine import timeseries as ts
+    from analysis.studies.diagnostics import SeriesProtocol, diagnose, sample_series
+
+    argv = ["timeseries", "--workers", "1", "--samples", "2000", "--discard", "10", "--coordinate", "theta"]
+    assert cli_main([*argv, "--out", str(tmp_path), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "theta: d2 found nothing: no scaling region" in err and "take more samples (--samples, now 2000)" in err
+    assert "2 of 3 estimates failed (first: theta d2: no scaling region" in err and "fit_range" not in err
+    row = pd.read_csv(tmp_path / "timeseries_table.csv").iloc[0]
+    assert row["status"] == "partial" and row["message"].startswith("d2: no scaling region")
+    assert "rosenstein: series too short" in row["message"] and "fit_range" not in row["message"]
+    assert np.isnan(row["d2"]) and np.isnan(row["lambda_rosenstein_bits"])
+    protocol = SeriesProtocol(discard_periods=10, samples=2000)
+    series = sample_series(load_model("halfcar"), None, protocol)["theta"].to_numpy()
+    alone = diagnose(series, {**vars(protocol)})
+    assert row["delay_samples"] == alone["delay"] and row["embedding_dim"] == alone["dim"]
+    wolf = ts.wolf_lyapunov(series, protocol.dt, alone["dim"], alone["delay"])
+    assert row["lambda_wolf_bits"] == pytest.approx(wolf.bits_per_second, rel=1e-5)  # the CSV's 6 digits
+    with pytest.raises(ValueError, match="no scaling region"):
+        ts.correlation_dimension(series, alone["dim"], alone["delay"], n_reference=protocol.d2_reference_points)
+    assert (tmp_path / "timeseries_wolf.csv").exists() and not (tmp_path / "timeseries_rosenstein.csv").exists()
 
 
 def test_one_value_may_be_given_by_one_end():

@@ -190,6 +190,25 @@ class Writer:
         self.sweeps.append(dict(frame.attrs.get("sweep", {"name": sweep.name, "points": 0, "failed": 0})))
         return frame
 
+    def record_failures(self, name: str, points: int, failed: int, first_error: str, unit: str = "points") -> None:
+        """Record failures of work that is not a sweep's points (a series' estimates), as a sweep's are.
+
+        The command line then says how many of how many failed, after the tables are written, and
+        exits with status 1.
+
+        Parameters
+        ----------
+        name : str
+            What failed.
+        points, failed : int
+            How many units of the work there were, and how many failed.
+        first_error : str
+            Why the first failed.
+        unit : str, optional
+            What the units of the work are called in the command line's message.
+        """
+        self.sweeps.append({"name": name, "points": points, "failed": failed, "first_error": first_error, "unit": unit})
+
     def warn(self, message: str) -> None:
         """Warn (logger ``analysis.studies``) and record it in the sidecars of the tables written after.
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -61,8 +61,17 @@ class SeriesProtocol:
     rosenstein_horizon_s: float = 10.0
 
 
+#: How the estimators say that they found no region to fit: their API's remedy, which a study's caller
+#: cannot take (the study leaves it out of its messages).
+NO_FIT_REGION = "; pass fit_range"
+
+
 def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
     """Delay (AMI), dimension (FNN), D2, Wolf and Rosenstein exponents of one series.
+
+    D2, Wolf's and Rosenstein's estimates are each computed on their own: one that finds
+    nothing to fit (no scaling region, no neighbour) is left out, its reason recorded, and the
+    others stand.
 
     Parameters
     ----------
@@ -74,19 +83,29 @@ def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
     Returns
     -------
     dict
-        The numbers and the curves behind them.
+        The numbers and the curves behind them (``d2``, ``wolf``, ``rosenstein``: None for an
+        estimate that found nothing), ``dt``, and ``failures``: estimate -> why it found nothing.
     """
     p = SeriesProtocol(**protocol)
     ami = ts.mutual_information(series, p.max_lag)
     delay = ts.first_minimum(ami)
     fnn = ts.false_nearest_neighbours(series, delay, p.max_dim)
     dim = ts.embedding_dimension(fnn, p.fnn_threshold)
-    d2 = ts.correlation_dimension(series, dim, delay, n_reference=p.d2_reference_points)
-    wolf = ts.wolf_lyapunov(series, p.dt, dim, delay)
-    ros = ts.rosenstein_lyapunov(
-        series, p.dt, dim, delay, horizon=round(p.rosenstein_horizon_s / p.dt), n_reference=2000
-    )
-    return {"ami": ami, "delay": delay, "fnn": fnn, "dim": dim, "d2": d2, "wolf": wolf, "rosenstein": ros}
+    estimates: dict[str, Callable[[], Any]] = {
+        "d2": lambda: ts.correlation_dimension(series, dim, delay, n_reference=p.d2_reference_points),
+        "wolf": lambda: ts.wolf_lyapunov(series, p.dt, dim, delay),
+        "rosenstein": lambda: ts.rosenstein_lyapunov(
+            series, p.dt, dim, delay, horizon=round(p.rosenstein_horizon_s / p.dt), n_reference=2000
+        ),
+    }
+    result: dict[str, Any] = {"ami": ami, "delay": delay, "fnn": fnn, "dim": dim, "dt": p.dt, "failures": {}}
+    for name, estimate in estimates.items():
+        try:
+            result[name] = estimate()
+        except ValueError as error:  # found nothing to fit: the other estimates stand
+            result[name] = None
+            result["failures"][name] = str(error).replace(NO_FIT_REGION, "")
+    return result
 
 
 def sample_series(model: Model, params: Mapping[str, float] | None, protocol: SeriesProtocol) -> pd.DataFrame:
@@ -175,6 +194,8 @@ def diagnostics_columns(reference_name: str = "reference") -> dict[str, Column]:
         "kaplan_yorke": Column(
             "1", "Kaplan-Yorke dimension of the exact spectrum (of the flow)", INTEGRATED, "Kaplan-Yorke dimension"
         ),
+        "status": Column("-", "ok, or partial: an estimate found nothing to fit, its columns are empty (see message)"),
+        "message": Column("-", "each estimate that found nothing to fit, and why (empty when ok)"),
         "lag_samples": Column("1", "lag in samples", COUNT),
         "ami_nats": Column("nat", "average mutual information between the series and itself lagged", ESTIMATE),
         "r": per_row("radius: distance in the delay embedding (maximum norm)"),
@@ -220,6 +241,7 @@ def diagnostics_table(
     pandas.DataFrame
         The table.
     """
+    nan = math.nan
     rows = []
     for coord, r in results.items():
         ref = (reference or {}).get(coord, {})
@@ -227,28 +249,34 @@ def diagnostics_table(
         row: dict[str, Any] = {
             "coordinate": coord,
             "delay_samples": r["delay"],
-            "delay_s": r["delay"] * wolf.parameters["dt"],
+            "delay_s": r["delay"] * r["dt"],
             "embedding_dim": r["dim"],
         }
         if reference is not None:
-            row[f"d2_{reference_name}"] = ref.get("d2", math.nan)
+            row[f"d2_{reference_name}"] = ref.get("d2", nan)
         row.update(
             {"d2": d2.d2, "d2_error": d2.error, "d2_fit_r_min": d2.fit_range[0], "d2_fit_r_max": d2.fit_range[1]}
+            if d2 is not None
+            else dict.fromkeys(("d2", "d2_error", "d2_fit_r_min", "d2_fit_r_max"), nan)
         )
         if reference is not None:
-            row[f"lambda_{reference_name}_bits"] = ref.get("lambda_bits", math.nan)
+            row[f"lambda_{reference_name}_bits"] = ref.get("lambda_bits", nan)
         row.update(
             {
-                "lambda_wolf_bits": wolf.bits_per_second,
-                "wolf_replacements": wolf.replacements,
-                "lambda_rosenstein_bits": ros.bits_per_second,
+                "lambda_wolf_bits": wolf.bits_per_second if wolf is not None else nan,
+                "wolf_replacements": wolf.replacements if wolf is not None else pd.NA,
+                "lambda_rosenstein_bits": ros.bits_per_second if ros is not None else nan,
                 "lambda_exact_bits": float(exact.bits_per_second[0]),
                 "lambda_exact_stderr_bits": float(exact.stderr_bits[0]),
                 "kaplan_yorke": exact.kaplan_yorke,
+                "status": "partial" if r["failures"] else "ok",
+                "message": "; ".join(f"{name}: {why}" for name, why in r["failures"].items()),
             }
         )
         rows.append(row)
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    table["wolf_replacements"] = table["wolf_replacements"].astype("Int64")
+    return table
 
 
 def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.DataFrame]:
@@ -262,7 +290,7 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
     Returns
     -------
     dict of str to pandas.DataFrame
-        Table stem -> tidy table.
+        Table stem -> tidy table (none for an estimate that found nothing for every coordinate).
     """
     frames = {
         "timeseries_ami": [
@@ -281,6 +309,7 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
                 }
             )
             for c, r in results.items()
+            if r["d2"] is not None
         ],
         "timeseries_wolf": [
             pd.DataFrame(
@@ -291,6 +320,7 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
                 }
             )
             for c, r in results.items()
+            if r["wolf"] is not None
         ],
         "timeseries_rosenstein": [
             pd.DataFrame(
@@ -301,9 +331,10 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
                 }
             )
             for c, r in results.items()
+            if r["rosenstein"] is not None
         ],
     }
-    return {name: pd.concat(parts, ignore_index=True) for name, parts in frames.items()}
+    return {name: pd.concat(parts, ignore_index=True) for name, parts in frames.items() if parts}
 
 
 def _reference_value(table: pd.DataFrame, coord: str, column: str) -> float | None:
@@ -358,7 +389,9 @@ def _correlation_sums_figure(
     units: Mapping[str, str] | None,
 ) -> list[Path]:
     """C(r) and its local slopes per coordinate, the fitted region in red, the reference D2 dashed."""
-    coords = list(results)
+    coords = [c for c, r in results.items() if r["d2"] is not None]
+    if not coords:
+        return []
     fig, axes = new_figure(2, len(coords), figsize=(3.6 * len(coords), 6.5), sharex="col")
     for k, coord in enumerate(coords):
         d2 = results[coord]["d2"]
@@ -416,16 +449,16 @@ def _lyapunov_estimates_figure(
     exact = float(table["lambda_exact_bits"].iloc[0])
     shown = [exact]
     references = 0
-    for coord in coords:
-        wolf = results[coord]["wolf"]
-        history = np.asarray(wolf.history, dtype=float)
-        line = ax.plot(
-            np.arange(1, len(history) + 1), history, lw=0.9, label=f"{coord}: {wolf.bits_per_second:.2f} bits/s"
-        )[0]
-        shown += list(history[len(history) // 2 :])  # the settled half sets the axis, not the first evolutions
+    for k, coord in enumerate(coords):
+        wolf, color = results[coord]["wolf"], f"C{k % 10}"
+        if wolf is not None:
+            history = np.asarray(wolf.history, dtype=float)
+            label = f"{coord}: {wolf.bits_per_second:.2f} bits/s"
+            ax.plot(np.arange(1, len(history) + 1), history, lw=0.9, color=color, label=label)
+            shown += list(history[len(history) // 2 :])  # the settled half sets the axis, not the first evolutions
         ref = _reference_value(table, coord, f"lambda_{reference_name}_bits")
         if ref is not None:
-            ax.axhline(ref, color=line.get_color(), ls=":", lw=1.2)
+            ax.axhline(ref, color=color, ls=":", lw=1.2)
             ax.annotate(
                 f"{reference_name} {coord} {ref:g}",
                 (1.0, ref),
@@ -434,19 +467,15 @@ def _lyapunov_estimates_figure(
                 textcoords="offset points",
                 va="center",
                 fontsize=7,
-                color=line.get_color(),
+                color=color,
             )
             shown.append(ref)
             references += 1
         ros = results[coord]["rosenstein"]
-        ax2.plot(
-            ros.times,
-            ros.mean_log_divergence,
-            lw=0.9,
-            color=line.get_color(),
-            label=f"{coord}: {ros.bits_per_second:.2f} bits/s",
-        )
-        ax2.axvspan(*ros.fit_range, color=line.get_color(), alpha=0.06)
+        if ros is not None:
+            label = f"{coord}: {ros.bits_per_second:.2f} bits/s"
+            ax2.plot(ros.times, ros.mean_log_divergence, lw=0.9, color=color, label=label)
+            ax2.axvspan(*ros.fit_range, color=color, alpha=0.06)
     ax.axhline(exact, color="k", lw=1.5, label=f"exact λ₁ = {exact:.2f} bits/s")
     ax.set_xscale("log")
     positive = np.array([v for v in shown if np.isfinite(v) and v > 0])
@@ -464,7 +493,10 @@ def _lyapunov_estimates_figure(
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("mean ln d(t)")
     ax2.set_title("Rosenstein et al.: mean log divergence (shaded: fits)", fontsize=10)
-    ax2.legend(**below)
+    if ax2.lines:
+        ax2.legend(**below)
+    else:
+        ax2.text(0.5, 0.5, "no estimate: see the table's message", ha="center", transform=ax2.transAxes)
     ax2.grid(True, alpha=0.25)
     fig.tight_layout()
     return save(fig, out / "timeseries_lyapunov")
@@ -513,7 +545,8 @@ def diagnostics_study(
     proto = asdict(protocol)
     with contextlib.nullcontext(executor) if executor is not None else process_pool(None, len(chosen)) as pool:
         futures = {c: pool.submit(diagnose, series[c].to_numpy(), proto) for c in chosen}
-        results = {c: _diagnosed(c, f, protocol) for c, f in futures.items()}
+        results = {c: f.result() for c, f in futures.items()}
+    _warn_of_failures(writer, results, protocol)
     exact = lyapunov_spectrum(model, params)
     table = diagnostics_table(results, exact, reference, reference_name)
     meta = {**proto, "exact_spectrum": exact.protocol}
@@ -526,21 +559,17 @@ def diagnostics_study(
     return writer.result(table=table, series=series, exact=exact, protocol_meta=meta)
 
 
-#: How the estimators say that they found no region to fit (their API's remedy follows it).
-NO_FIT_REGION = "; pass fit_range"
-
-
-def _diagnosed(coordinate: str, future: Any, protocol: SeriesProtocol) -> dict[str, Any]:
-    """One coordinate's diagnostics; an estimator that finds no fit region names the coordinate and the remedy."""
-    try:
-        return dict(future.result())
-    except ValueError as error:
-        if NO_FIT_REGION not in str(error):
-            raise
-        raise ValueError(
-            f"{coordinate}, {protocol.samples} samples: {str(error).replace(NO_FIT_REGION, '')}: take more samples "
-            "(--samples, default 100000)"
-        ) from error
+def _warn_of_failures(writer: Writer, results: Mapping[str, dict[str, Any]], protocol: SeriesProtocol) -> None:
+    """Warn of each estimate that found nothing, with the command line's remedy (every estimate finds
+    more in a longer series), and record them as the study's failed estimates."""
+    failures = [(c, name, why) for c, r in results.items() for name, why in r["failures"].items()]
+    for coordinate, name, why in failures:
+        writer.warn(f"{coordinate}: {name} found nothing: {why}; take more samples (--samples, now {protocol.samples})")
+    if failures:
+        coordinate, name, why = failures[0]
+        writer.record_failures(
+            "timeseries", 3 * len(results), len(failures), f"{coordinate} {name}: {why}", "estimates"
+        )
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
