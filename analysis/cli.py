@@ -249,10 +249,47 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def fmu_path(out: Path) -> Path:
+    """Check ``export-fmu --out`` before the FMU is compiled: a ``.fmu`` file name in a folder that can be written.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The FMU to write (its folder is created when missing).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+
+    Raises
+    ------
+    CommandError
+        Saying what is wrong with ``--out``: exit status 2 for a name or a folder that cannot be
+        one, 1 for a folder that cannot be written.
+    """
+    if out.suffix != ".fmu":
+        raise CommandError(f"--out {out}: an FMU's file name ends in .fmu", 2)
+    if out.is_dir():
+        raise CommandError(f"--out {out} is a directory: give the FMU's file name", 2)
+    nearest = next((p for p in out.parents if p.exists()), None)
+    if nearest is not None and not nearest.is_dir():
+        raise CommandError(f"--out {out}: {nearest} is a file, not a folder", 2)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out.parent):
+            pass
+    except OSError as exc:
+        raise CommandError(
+            f"--out {out} cannot be written ({type(exc).__name__}: {exc.strerror or exc}): choose another --out"
+        ) from exc
+    return out
+
+
 def cmd_export_fmu(args: argparse.Namespace) -> int:
     """Write an FMI 2.0 FMU (Model Exchange and Co-Simulation) of a model, its binary compiled here."""
     model = load_model(args.model, unfreeze=args.unfreeze)
-    out = Path(args.out) if args.out else Path(f"{model.name}.fmu")
+    out = fmu_path(Path(args.out) if args.out else Path(f"{model.name}.fmu"))
     try:
         path = export_fmu(model, out, event_indicators=args.event_indicators)
     except RuntimeError as exc:  # no compiler, a failed build, an unsupported platform

@@ -189,6 +189,26 @@ def test_cli_export_fmu(tmp_path, capsys):
     assert capsys.readouterr() == ("", "")  # --quiet: warnings and errors only
 
 
+@pytest.mark.parametrize(
+    "out, needle",
+    [
+        ("{tmp}", "--out {tmp}: an FMU's file name ends in .fmu"),  # said out='...', the API's argument
+        ("{tmp}/a_file/duffing.fmu", "--out {tmp}/a_file/duffing.fmu: {tmp}/a_file is a file, not a folder"),
+        ("{tmp}/a_file/deeper/duffing.fmu", ": {tmp}/a_file is a file, not a folder"),  # was FileExistsError
+        ("{tmp}/folder.fmu", "--out {tmp}/folder.fmu is a directory: give the FMU's file name"),
+    ],
+)
+def test_cli_export_fmu_refuses_an_out_that_cannot_be_the_fmu_before_compiling(
+    tmp_path, capsys, monkeypatch, out, needle
+):
+    monkeypatch.setenv("CC", "no-such-compiler-halfcar")  # refused before the compiler is looked for
+    (tmp_path / "a_file").write_text("")
+    (tmp_path / "folder.fmu").mkdir()
+    assert main(["export-fmu", "--model", "duffing", "--out", out.format(tmp=tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert needle.format(tmp=tmp_path) in err and err.count("\n") == 1
+
+
 def test_the_co_simulation_step_runs_the_integrator_with_the_engines_levers():
     """The FMU's DoStep fills the integrator's run itself: every lever of the engine must be set as the engine sets it."""
     from pathlib import Path
