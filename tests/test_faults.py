@@ -768,6 +768,8 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["timeseries", "--samples", "0"], "argument --samples: 0 is not allowed"),
         (["chaos-map", "--out", ""], "argument --out: '' is not allowed: give a path"),  # wrote into the cwd
         (["-q", "info", "-v"], "--quiet and --verbose: give one of them"),
+        (["frequency-response", "--floor-frequency", "-1"],
+         "argument --floor-frequency: -1 is not allowed: give a number >= 0"),  # said floor_frequency=-1.0
     ],
 )  # fmt: skip
 def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
@@ -796,6 +798,12 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "--step 0.3: wider than the range --start 3.0 .. --stop 3.2"),  # was 3.0 and 3.3, beyond --stop
         (["time-history", "--duration", "1", "--dt", "2"],
          "dt=2.0 (--dt): the sampling interval exceeds duration=1.0 s (--duration)"),
+        # named only the API's arguments: start=4.0, stop=3.0; keep=30 must be in 1..periods (20)
+        (["continuation", "--start", "4", "--stop", "3"], "--start 4, --stop 3: need --start < --stop"),
+        (["bifurcation", "--param", "f", "--num", "2", "--periods", "20", "--keep", "30"],
+         "keep=30 (--keep) must be in 1..periods (--periods, 20)"),
+        (["chaos-map", "--x-num", "2", "--y-num", "2", "--periods", "20", "--keep", "1"],
+         "keep=1 (--keep) must be in 2..periods (--periods, 20)"),
     ],
 )  # fmt: skip
 def test_a_refusal_names_the_options_of_its_command(tmp_path, capsys, argv, needle):

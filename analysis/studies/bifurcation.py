@@ -171,7 +171,7 @@ def bifurcation(
     """
     model.parameter(param)
     if not 1 <= keep <= periods:
-        raise ValueError(f"keep={keep} must be in 1..periods ({periods})")
+        raise ValueError(f"keep={keep} (--keep) must be in 1..periods (--periods, {periods})")
     check_window(model, model.params(base), periods, keep, settle)
     protocol = {
         "periods": int(periods),

@@ -298,7 +298,7 @@ def chaos_map(
     if x == y:
         raise ValueError(f"the two parameters of a chaos map must differ, got {x!r} twice")
     if not 2 <= keep <= periods:
-        raise ValueError(f"keep={keep} must be in 2..periods ({periods})")
+        raise ValueError(f"keep={keep} (--keep) must be in 2..periods (--periods, {periods})")
     check_window(model, model.params(base), periods, keep, settle)
     protocol = {
         "periods": int(periods),

@@ -447,6 +447,8 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
             raise ValueError(f"give --start and --stop: model {ctx.model.name!r} declares no sweep range for {param!r}")
         start = declared[0] if start is None else start
         stop = declared[1] if stop is None else stop
+    if not start < stop:
+        raise ValueError(f"--start {start:g}, --stop {stop:g}: need --start < --stop")
     # A frequency response in --out seeds the continuation and is drawn under it.
     tables: dict[str, Any] = {
         key: _read_if_present(ctx.out / f"frequency_response{suffix}")

@@ -36,7 +36,7 @@ from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import SETTLE, SETTLED_AT, SETTLED_AT_COLUMN, SWEEP_SOLVER, check_sweep_ends, settle_argument
-from .options import positive_float, positive_int
+from .options import non_negative_float, positive_float, positive_int
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
 #: The jump rule of :func:`detect_jumps`.
@@ -706,7 +706,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--measure", type=positive_int, default=20, help="of which the last are measured (default 20)")
     p.add_argument(
         "--floor-frequency",
-        type=float,
+        type=non_negative_float,
         default=1.0,
         metavar="HZ",
         help="below this forcing frequency (1/period) each step lasts as many seconds as there (default 1 Hz; 0: no bound)",

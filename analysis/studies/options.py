@@ -82,6 +82,25 @@ def positive_float(text: str) -> float:
     return value
 
 
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0 (``--floor-frequency``: 0 turns it off).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a number >= 0")
+    return value
+
+
 def distance_or_zero(upper: float) -> Callable[[str], float]:
     """A number in ``[0, upper]`` (``--settle``: 0 turns it off).
 
