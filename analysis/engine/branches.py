@@ -27,6 +27,7 @@ from .continuation import (
 from .integrate import IntegrationError, poincare
 from .model import Model
 from .orbits import period_of
+from .solver import DEFAULT
 
 
 def _on_branch(model: Model, params: Mapping[str, float], param: str, orbit: Orbit, branch: Branch) -> bool:
@@ -94,7 +95,7 @@ def _periodic_seed(model: Model, q: Mapping[str, float], param: str, y: Any, max
         # Periodic orbits here attract slowly (exponents down to -0.02 1/s): settle, guess the
         # period loosely, and let Newton decide.
         section = poincare(model, q, 200, 2 * max_period + 1, y0=y).y
-        m = period_of(section, max_period=max_period, rtol=1e-2)
+        m = period_of(section, max_period=max_period, rtol=1e-2, atol=DEFAULT.atol)
         if m == 0:
             return None  # not periodic here (chaotic or quasi-periodic)
         seed = solve_orbit(model, q, section[-1], m, param=param)

@@ -63,7 +63,7 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
     n_rows = len(samples)
     if n_rows < 2 or not np.all(np.isfinite(samples)):
         return 0
-    scale = np.maximum(np.abs(samples).max(axis=0), atol / rtol if atol > 0 else 0.0) + 1e-12
+    scale = column_scale(np.abs(samples).max(axis=0), rtol, atol)
     limit = max_period if max_period is not None else n_rows // 2
     for n in range(1, min(limit, n_rows - 1) + 1):
         if np.all(np.abs(samples[n:] - samples[:-n]) <= rtol * scale):
@@ -71,13 +71,44 @@ def period_of(samples: np.ndarray, *, max_period: int | None = None, rtol: float
     return 0
 
 
-def same_orbit(a: np.ndarray, b: np.ndarray, period: int, rtol: float = 1e-3) -> bool:
+def column_scale(largest: np.ndarray, rtol: float, atol: float) -> np.ndarray:
+    """What :func:`period_of` and :func:`same_orbit` measure each column's mismatch against, ``rtol`` times.
+
+    Parameters
+    ----------
+    largest : numpy.ndarray
+        Each column's largest ``|value|``.
+    rtol : float
+        The relative tolerance, > 0.
+    atol : float
+        The absolute tolerance the states were integrated to, >= 0: the scale is at least
+        ``atol / rtol``, so that a column within that of zero is compared to ``atol``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``max(largest, atol / rtol) + 1e-12`` (an all-zero column matches itself).
+
+    Raises
+    ------
+    ValueError
+        For an ``rtol`` that is not > 0 or an ``atol`` that is not >= 0.
+    """
+    if not (math.isfinite(rtol) and rtol > 0):
+        raise ValueError(f"rtol={rtol!r}: must be a finite number > 0")
+    if not (math.isfinite(atol) and atol >= 0):
+        raise ValueError(f"atol={atol!r}: must be a finite number >= 0")
+    return np.maximum(largest, atol / rtol) + 1e-12
+
+
+def same_orbit(a: np.ndarray, b: np.ndarray, period: int, rtol: float = 1e-3, atol: float = 0.0) -> bool:
     """Whether two windows of strobe states on period-``period`` orbits are on the same orbit.
 
     The last ``period`` states of each, those of ``b`` cyclically shifted (two runs may enter one
     orbit at different points of its cycle), agree to :data:`APPROACH_BOUND` ``* rtol`` of each
-    column's largest ``|value|`` over both windows: the looser tolerance of a window that
-    :func:`period_of` found still approaching its orbit.
+    column's largest ``|value|`` over both windows (never finer than ``atol``, as in
+    :func:`period_of`): the looser tolerance of a window that :func:`period_of` found still
+    approaching its orbit.
 
     Parameters
     ----------
@@ -85,8 +116,8 @@ def same_orbit(a: np.ndarray, b: np.ndarray, period: int, rtol: float = 1e-3) ->
         Consecutive strobe states, one per row, each ending on a period-``period`` orbit.
     period
         The orbits' period in forcing periods (at least 1, at most either window's length).
-    rtol
-        :func:`period_of`'s tolerance.
+    rtol, atol
+        :func:`period_of`'s tolerances.
 
     Returns
     -------
@@ -94,7 +125,7 @@ def same_orbit(a: np.ndarray, b: np.ndarray, period: int, rtol: float = 1e-3) ->
         True when some cyclic shift brings them together.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    scale = np.maximum(np.maximum(np.abs(a).max(axis=0), np.abs(b).max(axis=0)), np.finfo(float).tiny)
+    scale = column_scale(np.maximum(np.abs(a).max(axis=0), np.abs(b).max(axis=0)), rtol, atol)
     a, b = a[-period:], b[-period:]
     return any(
         float(np.max(np.abs(a - np.roll(b, shift, axis=0)) / scale)) <= APPROACH_BOUND * rtol for shift in range(period)

@@ -108,7 +108,8 @@ def _second_start(
     columns = {f"{name}_second": [second[name]] for name in SECOND_RUN}
     assert other.maxabs is not None  # max_per_period > 0
     columns.update({f"max_abs_{c}_second": [float(other.maxabs[i])] for i, c in enumerate(model.coordinates)})
-    reason = start_difference({**first, "samples": window.samples}, {**second, "samples": other.samples})
+    atol = float(protocol["solver"]["atol"])
+    reason = start_difference({**first, "samples": window.samples}, {**second, "samples": other.samples}, atol=atol)
     return {**columns, "start_sensitive": [bool(reason)], "sensitive_reason": [reason], "message_second": [""]}
 
 
@@ -129,7 +130,7 @@ def second_start_columns(model: Model) -> list[str]:
     return [*(f"{name}_second" for name in SECOND_RUN), *amplitudes, *SECOND_VERDICT]
 
 
-def start_difference(first: Mapping[str, Any], second: Mapping[str, Any]) -> str:
+def start_difference(first: Mapping[str, Any], second: Mapping[str, Any], *, atol: float = 0.0) -> str:
     """How two runs of one point ended on different attractors, as far as their windows tell ("" if not).
 
     They did when their periods differ (``"period"``; no period, 0, counts as a value, so a
@@ -147,6 +148,8 @@ def start_difference(first: Mapping[str, Any], second: Mapping[str, Any]) -> str
     first, second : mapping
         Each run's ``orbit_period``, ``lambda1``, ``lambda1_stderr`` and ``samples`` (its
         window's strobe states).
+    atol : float, optional
+        The absolute tolerance the states were integrated to (:func:`period_of`'s floor).
 
     Returns
     -------
@@ -156,7 +159,7 @@ def start_difference(first: Mapping[str, Any], second: Mapping[str, Any]) -> str
     period = int(first["orbit_period"])
     if period != int(second["orbit_period"]):
         return "period"
-    if period > 0 and not same_orbit(first["samples"], second["samples"], period):
+    if period > 0 and not same_orbit(first["samples"], second["samples"], period, atol=atol):
         return "orbit"
     apart = abs(float(first["lambda1"]) - float(second["lambda1"]))
     errors = math.hypot(float(first["lambda1_stderr"]), float(second["lambda1_stderr"]))

@@ -54,7 +54,7 @@ def poincare_map(
 
 
 def poincare_map_figure(
-    model: Model, frame: pd.DataFrame, stem: Path, *, coordinates: Sequence[str], title: str = ""
+    model: Model, frame: pd.DataFrame, stem: Path, *, coordinates: Sequence[str], atol: float = 0.0, title: str = ""
 ) -> list[Path]:
     """Each chosen coordinate against its velocity at the strobe times.
 
@@ -68,6 +68,9 @@ def poincare_map_figure(
         The figure's path without suffix.
     coordinates : sequence of str
         The coordinates to draw, one panel each.
+    atol : float, optional
+        The absolute tolerance the section was integrated to (the floor of its period,
+        :func:`~analysis.engine.orbits.period_of`).
     title : str, optional
         The figure's title.
 
@@ -77,7 +80,7 @@ def poincare_map_figure(
         The PNG and PDF written.
     """
     fig, axes = panels(len(coordinates), width=5.0, height=4.0)
-    period = period_of(frame[list(model.state_names)].to_numpy()) if len(frame) else 0
+    period = period_of(frame[list(model.state_names)].to_numpy(), atol=atol) if len(frame) else 0
     orbit = f": a period-{period} orbit ({period} point{'s' if period > 1 else ''} to plotting resolution)"
     for ax, coord, letter in zip(axes, coordinates, letters(len(coordinates))):
         velocity = model.state_names[model.state_names.index(coord) + len(model.coordinates)]
@@ -149,7 +152,8 @@ def poincare_study(
     protocol = {"discard_periods": discard_periods, "points": points, "solver": solver.as_dict()}
     writer.table("poincare_map", frame, protocol)
     title = title or f"Poincare maps, {points} points after {discard_periods} cycles"
-    writer.figure(poincare_map_figure(model, frame, writer.out / figure_stem, coordinates=chosen, title=title))
+    stem = writer.out / figure_stem
+    writer.figure(poincare_map_figure(model, frame, stem, coordinates=chosen, atol=solver.atol, title=title))
     return writer.result(frame=frame)
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis.engine.orbits import classify_motion, period_of, relaxation_time
+from analysis.engine.orbits import classify_motion, period_of, relaxation_time, same_orbit
 
 
 def test_period_detection():
@@ -36,6 +36,13 @@ def test_a_column_at_zero_within_the_integration_tolerance_is_compared_to_that_t
     small_period_two = np.c_[np.full(40, 5e-3), 1e-7 * np.cos(np.pi * k)]
     assert period_of(small_period_two, atol=1e-9) == 2
     assert period_of(np.c_[noise[:, 1] + 1e-8 * np.cos(np.pi * k)], atol=1e-9) == 2
+    other_noise = np.c_[noise[:, 0], 1e-11 * rng.standard_normal(40)]  # another run onto the same orbit
+    assert same_orbit(noise, other_noise, 1, atol=1e-9) and not same_orbit(noise, other_noise, 1)
+    assert not same_orbit(noise, other_noise + np.array([0.0, 1e-7]), 1, atol=1e-9)  # apart by more than atol
+    with pytest.raises(ValueError, match=r"rtol=0\.0: must be a finite number > 0"):
+        period_of(noise, rtol=0.0, atol=1e-9)
+    with pytest.raises(ValueError, match=r"atol=-1\.0: must be a finite number >= 0"):
+        period_of(noise, atol=-1.0)
 
 
 def spiral_onto_period_two(rho: float, n: int = 250, amplitude: float = 3e-3) -> np.ndarray:

@@ -291,6 +291,22 @@ def test_a_quasi_static_response_is_period_1_although_its_positions_at_the_strob
     assert per_value["orbit_period"].tolist() == [1] and per_value["motion"].tolist() == ["period-1"]
 
 
+def test_a_quasi_static_point_of_a_chaos_map_is_one_orbit_from_both_starts(tmp_path):
+    """The same point in a chaos map with a second start: both runs are period-1 on one orbit, their positions at
+    the strobe times integration error of two runs; the map does not call it start-sensitive."""
+    import concurrent.futures as cf
+
+    from analysis.studies.chaos_map import chaos_map_study
+
+    result = chaos_map_study(
+        load_model("halfcar"), None, tmp_path, x="f", x_values=[0.01], y="alpha", y_values=[0.0], periods=40,
+        keep=20, second_start=1e-3, executor=cf.ThreadPoolExecutor(1), progress=False,
+    )  # fmt: skip
+    row = result.tables["chaos_map_f_alpha"].iloc[0]
+    assert (row["orbit_period"], row["orbit_period_second"]) == (1, 1)
+    assert not row["start_sensitive"] and row["sensitive_reason"] == ""
+
+
 def test_a_settled_frequency_response_step_is_the_closed_form_steady_state(tmp_path):
     """The linear oscillator (Duffing with k3 ~ 0) settles within its dwell: the settled steps take the
     measured periods from the orbit, and give X = F / sqrt((k1 - w^2)^2 + (c w)^2) as max |x| (to the
