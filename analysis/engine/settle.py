@@ -170,7 +170,7 @@ class Window:
             raise ValueError("the window carried no tangent vector (lyapunov=False): no lambda_1")
         keep = len(self.samples)
         align = min(alignment_periods(keep, align), len(self.history))
-        rows = self.history[align - 1 :] if align else self.history
+        rows = self.history[_first_record(align) :]
         aligned = float(self.history[align - 1, 1]) if align else 0.0
         stderr = batch_stderr(rows[:, 0], rows[:, 1:], n_blocks)[0]
         return (self.log_r - aligned) / ((keep - align) * period), float(stderr)
@@ -179,9 +179,10 @@ class Window:
 def stderr_shortfall(keep: int, align: int = ALIGN_PERIODS, n_blocks: int = STDERR_BLOCKS) -> str:
     """Why a window of ``keep`` periods gives lambda_1 no standard error ("" when it gives one).
 
-    :meth:`Window.lambda1` needs two re-normalisations a block after the alignment periods:
-    ``keep - alignment_periods(keep) + 1 >= 2 n_blocks``, 29 periods at the defaults. Without
-    the error no point can be labelled chaotic (the label needs lambda_1 above three of them).
+    :meth:`Window.lambda1` needs two re-normalisations a block from the last alignment period
+    on (from the first, without alignment periods): 29 periods at the defaults, 20 without
+    alignment. Without the error no point can be labelled chaotic (the label needs lambda_1
+    above three of them).
 
     Parameters
     ----------
@@ -196,9 +197,8 @@ def stderr_shortfall(keep: int, align: int = ALIGN_PERIODS, n_blocks: int = STDE
         The warning, naming ``--keep`` and the fewest periods that give the error.
     """
 
-    def records(k: int) -> int:  # the history rows lambda1 batches: from the last alignment period on
-        a = alignment_periods(k, align)
-        return k - a + 1 if a else k
+    def records(k: int) -> int:  # the history rows lambda1 batches
+        return k - _first_record(alignment_periods(k, align))
 
     fewest = next(k for k in range(1, 2 * (n_blocks + align) + 2) if records(k) >= 2 * n_blocks)
     if keep >= fewest:
@@ -208,6 +208,12 @@ def stderr_shortfall(keep: int, align: int = ALIGN_PERIODS, n_blocks: int = STDE
         f"--keep {keep}: lambda_1 gets no standard error from fewer than {fewest} kept periods ({n_blocks} blocks "
         f"of two re-normalisations{after}), so lambda1_stderr is empty and no point is labelled chaotic"
     )
+
+
+def _first_record(align: int) -> int:
+    """The first row of a window's tangent history that lambda_1's batches use: the last alignment period's
+    (the stretch is counted from there), or the first when there is none."""
+    return align - 1 if align else 0
 
 
 def alignment_periods(keep: int, align: int = ALIGN_PERIODS) -> int:
