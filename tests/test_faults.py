@@ -800,6 +800,7 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "dt=2.0 (--dt): the sampling interval exceeds duration=1.0 s (--duration)"),
         # named only the API's arguments: start=4.0, stop=3.0; keep=30 must be in 1..periods (20)
         (["continuation", "--start", "4", "--stop", "3"], "--start 4, --stop 3: need --start < --stop"),
+        (["timeseries", "--dt", "25"], "--dt 25.0: Rosenstein's 10 s horizon must be at least one sample: give --dt < 20"),
         (["bifurcation", "--param", "f", "--num", "2", "--periods", "20", "--keep", "30"],
          "keep=30 (--keep) must be in 1..periods (--periods, 20)"),
         (["chaos-map", "--x-num", "2", "--y-num", "2", "--periods", "20", "--keep", "1"],
@@ -825,10 +826,11 @@ def test_an_estimate_that_finds_nothing_keeps_the_others_and_says_what_to_do(tmp
     assert cli_main([*argv, "--out", str(tmp_path), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "theta: d2 found nothing: no scaling region" in err and "take more samples (--samples, now 2000)" in err
-    assert "2 of 3 estimates failed (first: theta d2: no scaling region" in err and "fit_range" not in err
+    assert "2 of 3 estimates failed (first: theta d2: no scaling region" in err
+    assert not any(name in err for name in ("fit_range", "min_pairs", "horizon="))  # the functions' arguments
     row = pd.read_csv(tmp_path / "timeseries_table.csv").iloc[0]
     assert row["status"] == "partial" and row["message"].startswith("d2: no scaling region")
-    assert "rosenstein: series too short" in row["message"] and "fit_range" not in row["message"]
+    assert "rosenstein: a series of 2000 samples is too short to follow 50 pairs of neighbours" in row["message"]
     assert np.isnan(row["d2"]) and np.isnan(row["lambda_rosenstein_bits"])
     protocol = SeriesProtocol(discard_periods=10, samples=2000)
     series = sample_series(load_model("halfcar"), None, protocol)["theta"].to_numpy()
@@ -836,9 +838,14 @@ def test_an_estimate_that_finds_nothing_keeps_the_others_and_says_what_to_do(tmp
     assert row["delay_samples"] == alone["delay"] and row["embedding_dim"] == alone["dim"]
     wolf = ts.wolf_lyapunov(series, protocol.dt, alone["dim"], alone["delay"])
     assert row["lambda_wolf_bits"] == pytest.approx(wolf.bits_per_second, rel=1e-5)  # the CSV's 6 digits
-    with pytest.raises(ValueError, match="no scaling region"):
+    with pytest.raises(ts.TooLittleData, match="no scaling region"):
         ts.correlation_dimension(series, alone["dim"], alone["delay"], n_reference=protocol.d2_reference_points)
-    assert (tmp_path / "timeseries_wolf.csv").exists() and not (tmp_path / "timeseries_rosenstein.csv").exists()
+    # every file is written, the curves of an estimate that found nothing without rows: a run into the same
+    # --out leaves none of an earlier run's beside this one's table
+    assert len(pd.read_csv(tmp_path / "timeseries_wolf.csv")) > 0
+    for stem in ("timeseries_rosenstein", "timeseries_correlation_sum"):
+        assert pd.read_csv(tmp_path / f"{stem}.csv").empty
+    assert (tmp_path / "timeseries_correlation_sums.png").exists()
 
 
 def test_one_value_may_be_given_by_one_end():

@@ -18,7 +18,10 @@
 
 Every function validates its input (length, finite values, integer
 ``dim >= 1`` and ``delay >= 1``) and raises ``ValueError`` naming the argument.
-Distances use the maximum norm, as in TISEAN.
+An estimate that finds too little in a valid series to estimate from (no scaling
+region, no neighbour, a series shorter than the horizon) raises
+:class:`TooLittleData`, a ``ValueError`` whose remedy is a longer series (or the
+argument it names). Distances use the maximum norm, as in TISEAN.
 """
 
 from __future__ import annotations
@@ -30,6 +33,31 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 LN2 = math.log(2.0)
+
+
+class TooLittleData(ValueError):
+    """A valid series holds too little for the estimate: a longer one (or ``remedy``) is the cure.
+
+    Parameters
+    ----------
+    reason : str
+        What is missing, in terms of the series.
+    remedy : str, optional
+        What the caller can pass instead, named by the function's argument ("" when only a
+        longer series helps).
+
+    Attributes
+    ----------
+    reason, remedy : str
+        As given; the message is ``"<reason>; <remedy>"``.
+    """
+
+    def __init__(self, reason: str, remedy: str = "") -> None:
+        super().__init__(f"{reason}; {remedy}" if remedy else reason)
+        self.reason, self.remedy = reason, remedy
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # pickled back from a worker whole
+        return type(self), (self.reason, self.remedy)
 
 
 # ---------------------------------------------------------------------- checks
@@ -333,7 +361,10 @@ def _scaling_region(
             if spread < best:
                 best, idx = spread, run
     if idx is None:
-        raise ValueError("no scaling region: too few points for min_pairs, or C(r) saturates; pass fit_range")
+        raise TooLittleData(
+            f"no scaling region: no {window} consecutive radii with enough pairs of points below saturation",
+            "pass fit_range",
+        )
     return idx
 
 
@@ -542,7 +573,7 @@ def _wolf_evolutions(
     n = len(points)
     i, j = 0, finder.find(0, None, scalmx)
     if j is None:
-        raise ValueError("no neighbour found for the first point: the series is too short or too noisy")
+        raise TooLittleData("no neighbour found for the first point: the series is too short or too noisy")
     total, evolutions, replacements = 0.0, 0, 0
     history: list[float] = []
     while i + evolve < n and j + evolve < n:
@@ -628,7 +659,7 @@ def wolf_lyapunov(
     finder = _WolfNeighbours(points, theiler=theiler, last=n - evolve, floor=scalmn, max_angle=max_angle)
     total, evolutions, replacements, history = _wolf_evolutions(points, finder, evolve, dt, scalmx, scalmn)
     if evolutions == 0:
-        raise ValueError("the series is too short for one evolution step")
+        raise TooLittleData("the series is too short for one evolution step")
     return WolfEstimate(
         total / (evolutions * evolve * dt),
         replacements,
@@ -780,12 +811,15 @@ def rosenstein_lyapunov(
     points = delay_embedding(arr, dim, delay)
     n = len(points) - horizon
     if n < 50:
-        raise ValueError(f"series too short for horizon={horizon}")
+        raise TooLittleData(
+            f"a series of {arr.size} samples is too short to follow 50 pairs of neighbours over {horizon} samples: "
+            f"it needs {arr.size - n + 50}"
+        )
     curve = _mean_log_divergence(points, n, horizon, theiler, n_reference, seed)
     times = np.arange(horizon + 1) * dt
     sel = _linear_region(times, curve, fit_range)
     if sel.sum() < 3:
-        raise ValueError("no linear region in the mean log divergence; pass fit_range")
+        raise TooLittleData("no linear region in the mean log divergence", "pass fit_range")
     coef, cov = np.polyfit(times[sel], curve[sel], 1, cov=True)
     return RosensteinEstimate(
         float(coef[0]), float(math.sqrt(cov[0, 0])), times, curve, (float(times[sel][0]), float(times[sel][-1]))

@@ -61,17 +61,13 @@ class SeriesProtocol:
     rosenstein_horizon_s: float = 10.0
 
 
-#: How the estimators say that they found no region to fit: their API's remedy, which a study's caller
-#: cannot take (the study leaves it out of its messages).
-NO_FIT_REGION = "; pass fit_range"
-
-
 def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
     """Delay (AMI), dimension (FNN), D2, Wolf and Rosenstein exponents of one series.
 
-    D2, Wolf's and Rosenstein's estimates are each computed on their own: one that finds
-    nothing to fit (no scaling region, no neighbour) is left out, its reason recorded, and the
-    others stand.
+    D2, Wolf's and Rosenstein's estimates are each computed on their own: one that finds too
+    little in the series (:class:`~analysis.engine.timeseries.TooLittleData`: no scaling
+    region, no neighbour, a series shorter than the horizon) is left out, its reason recorded,
+    and the others stand.
 
     Parameters
     ----------
@@ -84,7 +80,8 @@ def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
     -------
     dict
         The numbers and the curves behind them (``d2``, ``wolf``, ``rosenstein``: None for an
-        estimate that found nothing), ``dt``, and ``failures``: estimate -> why it found nothing.
+        estimate that found nothing), ``dt``, ``estimates`` (those three names) and
+        ``failures``: estimate -> why it found nothing.
     """
     p = SeriesProtocol(**protocol)
     ami = ts.mutual_information(series, p.max_lag)
@@ -98,13 +95,14 @@ def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
             series, p.dt, dim, delay, horizon=round(p.rosenstein_horizon_s / p.dt), n_reference=2000
         ),
     }
-    result: dict[str, Any] = {"ami": ami, "delay": delay, "fnn": fnn, "dim": dim, "dt": p.dt, "failures": {}}
+    result: dict[str, Any] = {"ami": ami, "delay": delay, "fnn": fnn, "dim": dim, "dt": p.dt}
+    result.update(estimates=tuple(estimates), failures={})
     for name, estimate in estimates.items():
         try:
             result[name] = estimate()
-        except ValueError as error:  # found nothing to fit: the other estimates stand
+        except ts.TooLittleData as error:  # the other estimates stand
             result[name] = None
-            result["failures"][name] = str(error).replace(NO_FIT_REGION, "")
+            result["failures"][name] = error.reason  # not the API's remedy: the study's callers give samples
     return result
 
 
@@ -279,6 +277,15 @@ def diagnostics_table(
     return table
 
 
+#: The columns of each supporting table of :func:`supporting_tables`.
+SUPPORT_COLUMNS = {
+    "timeseries_ami": ("coordinate", "lag_samples", "ami_nats"),
+    "timeseries_correlation_sum": ("coordinate", "r", "correlation_sum", "local_slope", "in_fit", "reference_points"),
+    "timeseries_wolf": ("coordinate", "evolution", "lambda_bits"),
+    "timeseries_rosenstein": ("coordinate", "t", "mean_log_divergence"),
+}
+
+
 def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.DataFrame]:
     """The curves behind the table: AMI, correlation sums, Wolf's running estimate, Rosenstein's divergence.
 
@@ -290,7 +297,8 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
     Returns
     -------
     dict of str to pandas.DataFrame
-        Table stem -> tidy table (none for an estimate that found nothing for every coordinate).
+        Table stem -> tidy table, each of :data:`SUPPORT_COLUMNS` (with no rows for an estimate that
+        found nothing for any coordinate: a run into the same directory replaces every file).
     """
     frames = {
         "timeseries_ami": [
@@ -334,7 +342,10 @@ def supporting_tables(results: Mapping[str, dict[str, Any]]) -> dict[str, pd.Dat
             if r["rosenstein"] is not None
         ],
     }
-    return {name: pd.concat(parts, ignore_index=True) for name, parts in frames.items() if parts}
+    return {
+        name: pd.concat(parts, ignore_index=True) if parts else pd.DataFrame({c: [] for c in SUPPORT_COLUMNS[name]})
+        for name, parts in frames.items()
+    }
 
 
 def _reference_value(table: pd.DataFrame, coord: str, column: str) -> float | None:
@@ -390,8 +401,11 @@ def _correlation_sums_figure(
 ) -> list[Path]:
     """C(r) and its local slopes per coordinate, the fitted region in red, the reference D2 dashed."""
     coords = [c for c, r in results.items() if r["d2"] is not None]
-    if not coords:
-        return []
+    if not coords:  # the figure still replaces an earlier run's
+        fig, grid = new_figure(1, 1, figsize=(6, 3))
+        grid[0, 0].text(0.5, 0.5, "no estimate of D2: see the table's message", ha="center", va="center")
+        grid[0, 0].set_axis_off()
+        return save(fig, out / "timeseries_correlation_sums")
     fig, axes = new_figure(2, len(coords), figsize=(3.6 * len(coords), 6.5), sharex="col")
     for k, coord in enumerate(coords):
         d2 = results[coord]["d2"]
@@ -560,16 +574,15 @@ def diagnostics_study(
 
 
 def _warn_of_failures(writer: Writer, results: Mapping[str, dict[str, Any]], protocol: SeriesProtocol) -> None:
-    """Warn of each estimate that found nothing, with the command line's remedy (every estimate finds
-    more in a longer series), and record them as the study's failed estimates."""
+    """Warn of each estimate that found too little, with the command line's remedy (a longer series), and
+    record them as the study's failed estimates."""
     failures = [(c, name, why) for c, r in results.items() for name, why in r["failures"].items()]
     for coordinate, name, why in failures:
         writer.warn(f"{coordinate}: {name} found nothing: {why}; take more samples (--samples, now {protocol.samples})")
     if failures:
         coordinate, name, why = failures[0]
-        writer.record_failures(
-            "timeseries", 3 * len(results), len(failures), f"{coordinate} {name}: {why}", "estimates"
-        )
+        attempted = sum(len(r["estimates"]) for r in results.values())
+        writer.record_failures("timeseries", attempted, len(failures), f"{coordinate} {name}: {why}", "estimates")
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
@@ -584,6 +597,11 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
     if args.samples < 1000:
         raise ValueError(f"--samples {args.samples}: the estimators need at least 1000 samples")
     protocol = SeriesProtocol(discard_periods=args.discard, dt=args.dt, samples=args.samples)
+    if round(protocol.rosenstein_horizon_s / args.dt) < 1:
+        raise ValueError(
+            f"--dt {args.dt}: Rosenstein's {protocol.rosenstein_horizon_s:g} s horizon must be at least one sample: "
+            f"give --dt < {2 * protocol.rosenstein_horizon_s:g} s"
+        )
     return diagnostics_study(
         ctx.model,
         ctx.params,

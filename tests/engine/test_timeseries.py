@@ -169,3 +169,13 @@ def test_false_nearest_neighbours_choose_the_right_dimension(henon_x, lorenz_x):
 def test_input_validation(call, word):
     with pytest.raises(ValueError, match=word):
         call()
+
+
+def test_too_little_data_is_a_value_error_that_keeps_its_reason_and_remedy_through_pickling():
+    import pickle
+
+    from analysis.engine.timeseries import TooLittleData
+
+    error = pickle.loads(pickle.dumps(TooLittleData("no linear region", "pass fit_range")))
+    assert isinstance(error, ValueError) and (error.reason, error.remedy) == ("no linear region", "pass fit_range")
+    assert str(error) == "no linear region; pass fit_range" and str(TooLittleData("short")) == "short"
