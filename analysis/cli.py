@@ -181,14 +181,12 @@ def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: boo
     LOG.info(
         f"ran {command}: {len(result.paths)} files (plus each table's .json sidecar) in "
         f"{', '.join(folders) or '(none)'}, "
-        f"{result.seconds:.1f} s" + (f", {failed} of {total} points failed" if failed else "")
+        f"{result.seconds:.1f} s" + (f", {failed} of {total} {result.failed_unit} failed" if failed else "")
     )
     if failed:
-        first = next(s for s in result.sweeps if s["failed"])
-        units = {s.get("unit", "points") for s in result.sweeps}
-        unit = units.pop() if len(units) == 1 else "points"
+        first = next(s["first_error"] for s in result.sweeps if s["failed"])
         raise CommandError(
-            f"{failed} of {total} {unit} failed (first: {first['first_error']}); the tables with their rows and "
+            f"{failed} of {total} {result.failed_unit} failed (first: {first}); the tables with their rows and "
             "messages are written"
         )
     return 0
@@ -324,7 +322,11 @@ def cmd_paper(args: argparse.Namespace) -> int:
     with output_lock(out):
         summary = reproduce_paper(out, workers=args.workers, progress=not args.quiet)
     for name, study in summary["studies"].items():
-        failed = f"  {study['failed_points']} of {study['points']} points failed" if study["failed_points"] else ""
+        failed = (
+            f"  {study['failed_points']} of {study['points']} {study.get('unit', 'points')} failed"
+            if study["failed_points"]
+            else ""
+        )
         print(f"{name:<36s} {study['seconds']:7.1f} s{failed}")
     print(f"{'all studies':<36s} {summary['seconds']:7.1f} s -> {args.out}")
     print(f"report: {summary['report']['html']} and {summary['report']['markdown']}")
@@ -341,7 +343,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     failing = [name for name, study in summary["studies"].items() if study["failed_points"]]
     if failing:
         raise CommandError(
-            f"points failed in {', '.join(failing)}; the first in {failing[0]}: "
+            f"points or estimates failed in {', '.join(failing)}; the first in {failing[0]}: "
             f"{summary['studies'][failing[0]]['first_error']}; their rows say why, and the report is written"
         )
     return 0

@@ -339,6 +339,7 @@ def reproduce_paper(
             "paths": [str(p) for p in r.paths],
             "points": points,
             "failed_points": failed,
+            "unit": r.failed_unit,
             "first_error": next((s["first_error"] for s in r.sweeps if s["failed"]), ""),
         }
     summary["seconds"] = round(time.perf_counter() - started, 3)

@@ -95,7 +95,9 @@ class StudyResult:
     data : dict
         Results that are not tables (a spectrum object, continuation branches, ...).
     sweeps : list of dict
-        Each sweep's outcome: ``name``, ``points``, ``failed``, ``first_error``.
+        Each sweep's outcome: ``name``, ``points``, ``failed``, ``first_error``; and of work
+        that is not a sweep but can fail in parts (:meth:`Writer.record_failures`), with
+        ``unit``, what its parts are called.
     warnings : list of str
         What the study warned about (also in the sidecars written after the warning).
     """
@@ -112,6 +114,12 @@ class StudyResult:
     def failed_points(self) -> tuple[int, int]:
         """(failed, total) points over the study's sweeps."""
         return sum(s["failed"] for s in self.sweeps), sum(s["points"] for s in self.sweeps)
+
+    @property
+    def failed_unit(self) -> str:
+        """What the parts :attr:`failed_points` counts are called: ``"points"``, or the one unit all the records give."""
+        units = {s.get("unit", "points") for s in self.sweeps}
+        return units.pop() if len(units) == 1 else "points"
 
     def __repr__(self) -> str:
         return f"<StudyResult {self.name}: {len(self.tables)} tables, {len(self.paths)} files, {self.seconds:.1f} s>"
