@@ -19,6 +19,8 @@ from ..studies.frequency_response import jump_columns
 from .constants import FIG3_RANGE, HEAVE_COORDINATES, PAPER, PAPER_TIMESERIES, PITCH_COORDINATE
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
+#: Our side of a claim whose estimate found too little in its series (the table's message says why).
+NO_ESTIMATE = "no estimate (see the table's message)"
 JUMP_MERGE_HZ = 0.025
 #: Where Fig. 3's up-sweep jumps are looked for [Hz]: above 1 Hz (:func:`jump_events`) to the
 #: sweep's end.
@@ -659,8 +661,9 @@ def claim_d2(table: pd.DataFrame) -> Claim:
     """
     parts, verdicts = [], []
     for r in table.to_dict("records"):
-        verdicts.append(by_distance(abs(r["d2"] - r["d2_paper"]), 0.2, 0.5))
-        parts.append(f"{r['coordinate']} {r['d2_paper']:.2f} vs {r['d2']:.2f} +- {r['d2_error']:.2f}")
+        verdicts.append(by_distance(abs(r["d2"] - r["d2_paper"]), 0.2, 0.5))  # no estimate (NaN): not reproduced
+        ours = f"{r['d2']:.2f} +- {r['d2_error']:.2f}" if math.isfinite(r["d2"]) else NO_ESTIMATE
+        parts.append(f"{r['coordinate']} {r['d2_paper']:.2f} vs {ours}")
     order = [REPRODUCED, PARTLY, NOT]
     return Claim(
         "Section 3: correlation dimension D2",
@@ -670,7 +673,7 @@ def claim_d2(table: pd.DataFrame) -> Claim:
         + ", ".join(PAPER_TIMESERIES),
         "paper vs ours: " + "; ".join(parts),
         max(verdicts, key=order.index),
-        "per coordinate reproduced if within 0.2, partly if within 0.5; the claim takes the worst coordinate",
+        "per coordinate reproduced if within 0.2, partly if within 0.5, not without an estimate; the claim takes the worst coordinate",
     )
 
 
@@ -689,9 +692,10 @@ def claim_lambda(table: pd.DataFrame) -> Claim:
     """
     parts, verdicts = [], []
     for r in table.to_dict("records"):
-        ratio = r["lambda_wolf_bits"] / r["lambda_paper_bits"]
+        ratio = r["lambda_wolf_bits"] / r["lambda_paper_bits"]  # no estimate (NaN): not reproduced
         verdicts.append(REPRODUCED if abs(ratio - 1) <= 0.25 else (PARTLY if 0.5 <= ratio <= 2.0 else NOT))
-        parts.append(f"{r['coordinate']} {r['lambda_paper_bits']:.2f} vs {r['lambda_wolf_bits']:.2f}")
+        ours = f"{r['lambda_wolf_bits']:.2f}" if math.isfinite(r["lambda_wolf_bits"]) else NO_ESTIMATE
+        parts.append(f"{r['coordinate']} {r['lambda_paper_bits']:.2f} vs {ours}")
     exact = float(table["lambda_exact_bits"].iloc[0])
     order = [REPRODUCED, PARTLY, NOT]
     return Claim(
@@ -702,5 +706,5 @@ def claim_lambda(table: pd.DataFrame) -> Claim:
         + ", ".join(PAPER_TIMESERIES),
         "paper vs ours (Wolf): " + "; ".join(parts) + f" bits/s; exact lambda_1 of the attractor: {exact:.2f} bits/s",
         max(verdicts, key=order.index),
-        "per coordinate reproduced if our Wolf estimate is within 25 %, partly if within a factor 2; the claim takes the worst coordinate",
+        "per coordinate reproduced if our Wolf estimate is within 25 %, partly if within a factor 2, not without an estimate; the claim takes the worst coordinate",
     )

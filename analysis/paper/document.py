@@ -129,6 +129,8 @@ def _header(name: str, info: Mapping[str, Any] | None) -> str:
 
 
 def _cell(v: Any, info: Mapping[str, Any] | None = None) -> str:
+    if v is pd.NA:  # an empty cell of a nullable column (a Parquet table's integers)
+        return ""
     if isinstance(v, (bool, np.bool_)):
         return "yes" if v else "no"
     if isinstance(v, (float, np.floating)):

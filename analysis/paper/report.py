@@ -318,6 +318,27 @@ def _model_section(model: Model, p: dict[str, float]) -> list[Block]:
     return b
 
 
+def _our_estimates(ts: pd.DataFrame, exact: float) -> str:
+    """What our own estimates of the Section 3 table show, over those that found something in their series."""
+    wolf, ros, d2 = (ts[c].to_numpy(float) for c in ("lambda_wolf_bits", "lambda_rosenstein_bits", "d2"))
+    wolf, ros, d2 = wolf[np.isfinite(wolf)], ros[np.isfinite(ros)], d2[np.isfinite(d2)]
+    text = []
+    if wolf.size and ros.size:
+        text.append(
+            f"Our own Wolf estimates from the same kind of series spread by a factor {wolf.max() / wolf.min():.1f} and "
+            f"Rosenstein's method stays within {100 * np.max(np.abs(ros / exact - 1)):.0f} % of the exact value."
+        )
+    if d2.size:
+        text.append(
+            f"The correlation dimensions we find ({d2.min():.1f}-{d2.max():.1f}) sit just below the Kaplan-Yorke dimension "
+            f"{ts['kaplan_yorke'].iloc[0]:.2f} of the exact spectrum, as D2 should; the paper's values near 2 are not "
+            "consistent with that spectrum."
+        )
+    if "status" in ts and (ts["status"] != "ok").any():
+        text.append("Some of our estimates found too little in their series: the table's message says which and why.")
+    return " ".join(text)
+
+
 def _spectrum_section(out: Path, placed: set[str]) -> list[Block]:
     """The exact spectrum beside the paper's time-series estimates."""
     b: list[Block] = [Block("h2", "The exact spectrum beside the paper's time-series estimates")]
@@ -343,11 +364,7 @@ def _spectrum_section(out: Path, placed: set[str]) -> list[Block]:
                     f"one looks at. The paper's four estimates spread over a factor {paper.max() / paper.min():.0f} "
                     f"({paper.min():.2f}-{paper.max():.2f} bits/s) and lie {paper.min() / exact:.1f} to {paper.max() / exact:.0f} times above it, so the "
                     "spread is the estimator's (projection onto one coordinate, embedding, the replacement and evolution parameters of "
-                    "Wolf's algorithm), not a property of the dynamics. Our own Wolf estimates from the same kind of series spread by a "
-                    f"factor {ts['lambda_wolf_bits'].max() / ts['lambda_wolf_bits'].min():.1f} and Rosenstein's method stays within "
-                    f"{100 * np.max(np.abs(ts['lambda_rosenstein_bits'] / exact - 1)):.0f} % of the exact value. The correlation dimensions "
-                    f"we find ({ts['d2'].min():.1f}-{ts['d2'].max():.1f}) sit just below the Kaplan-Yorke dimension {ts['kaplan_yorke'].iloc[0]:.2f} of "
-                    "the exact spectrum, as D2 should; the paper's values near 2 are not consistent with that spectrum."
+                    "Wolf's algorithm), not a property of the dynamics. " + _our_estimates(ts, exact)
                 ),
             )
         )

@@ -236,6 +236,28 @@ def test_time_series_rules():
     assert r.claim_lambda(ts_table([2.0, 1.6], [0.35, 0.69])).verdict == r.NOT
 
 
+def test_a_time_series_estimate_that_found_nothing_is_said_and_not_reproduced():
+    """A coordinate whose D2 or Wolf estimate found too little (NaN in a partial row): the claim says "no
+    estimate" for it, not "nan", and takes "not reproduced" from it; the prose uses the estimates there are."""
+    import math
+
+    from analysis.paper.document import _cell
+    from analysis.paper.report import _our_estimates
+
+    partial = ts_table([2.1, math.nan], [0.8, math.nan])
+    for claim in (r.claim_d2(partial), r.claim_lambda(partial)):
+        assert (
+            claim.verdict == r.NOT
+            and f"theta {'1.64' if 'D2' in claim.topic else '6.32'} vs {r.NO_ESTIMATE}" in claim.ours
+        )
+        assert "nan" not in claim.ours
+    partial = partial.assign(lambda_rosenstein_bits=[0.3, math.nan], kaplan_yorke=3.4, status=["ok", "partial"])
+    text = _our_estimates(partial, 0.32)
+    assert "(2.1-2.1)" in text and "Rosenstein's method stays within 6 %" in text and "nan" not in text
+    assert text.endswith("the table's message says which and why.")
+    assert _cell(pd.NA) == "" and _cell(math.nan) == ""
+
+
 @pytest.mark.slow
 def test_report_is_self_contained_and_loads_in_a_browser(tmp_path):
     import matplotlib
