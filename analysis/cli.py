@@ -273,14 +273,7 @@ def fmu_path(out: Path) -> Path:
     nearest = next((p for p in out.parents if p.exists()), None)
     if nearest is not None and not nearest.is_dir():
         raise CommandError(f"--out {out}: {nearest} is a file, not a folder", 2)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out.parent):
-            pass
-    except OSError as exc:
-        raise CommandError(
-            f"--out {out} cannot be written ({type(exc).__name__}: {exc.strerror or exc}): choose another --out"
-        ) from exc
+    prepare_out(out.parent)  # its message names the folder that cannot be written
     return out
 
 
