@@ -259,6 +259,8 @@ class Segment:
         ``max |y_i|`` over the max-grid, per state.
     n_accepted, n_rejected : int
         Accepted and rejected steps.
+    n_tangent_rejected : int
+        Of the rejected steps, those the tangent vectors' test rejected (``Solver.tangent_tol``).
     n_rhs : int
         Right-hand-side evaluations.
     n_events : int
@@ -284,6 +286,7 @@ class Segment:
     n_rhs: int
     n_events: int
     n_jumps: int = 0
+    n_tangent_rejected: int = 0
     #: with ``step_log``: one row per attempted step (t, h, kind index into STEP_KINDS, switch or -1)
     steps: np.ndarray | None = None
     #: with ``repeat``: the period with which the samples repeated (the run ended early), else 0
@@ -405,6 +408,7 @@ def _segment(
         n_rhs=run.n_rhs,
         n_events=run.n_events,
         n_jumps=run.n_jumps,
+        n_tangent_rejected=run.n_tangent_rejected,
         steps=log_array[: run.n_step_log] if log_array is not None else None,
         repeated=run.repeated,
     )
@@ -423,6 +427,7 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.period = period
     run.max_steps_per_period = solver.max_steps_per_period or 0
     run.subtract_singular = int(solver.singular)
+    run.tangent_tol = solver.tangent_tol
     for name, value in LEVERS.items():
         setattr(run, name, value)
     return run

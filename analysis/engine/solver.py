@@ -22,6 +22,7 @@ import numpy as np
 DEFAULT_RTOL = 1e-8
 DEFAULT_ATOL = 1e-10
 DEFAULT_STEPS_PER_PERIOD = 200
+DEFAULT_TANGENT_TOL = 0.1
 #: The integration methods and their codes in the C core (``enum hc_method``).
 METHODS = {"dop853": 0, "rk4": 1, "tsit5": 2}
 #: The adaptive methods (error control, events, singular terms).
@@ -66,6 +67,16 @@ class Solver:
         follows the tolerance less closely (the bench and the convergence ladder measure
         both). It acts on the state only: a run that carries tangent vectors (Lyapunov
         exponents) integrates as without it.
+    tangent_tol
+        DOP853 and Tsit5 with tangent vectors (Lyapunov exponents): a step whose error
+        estimate of a tangent vector exceeds ``tangent_tol`` times that vector's norm is
+        rejected; the state's own test sizes every step (0: the state's test alone). The
+        state's steps carry the tangent vectors except where the state rests within ``atol``
+        of an equilibrium: there its test lets a step grow to the segment's length, far beyond
+        what the variational equations can be integrated on (a damped oscillator at rest got
+        exponents of +0.08 and +0.04 1/s instead of -c/2m). The default, 0.1, rejects no step
+        of the half-car's sweeps at the paper's point and alphas (measured: their exponents
+        and trajectories are bit for bit those without it).
     """
 
     method: str = "dop853"
@@ -78,6 +89,7 @@ class Solver:
     state_bound: float | None = 1e6
     max_steps_per_period: int | None = 20_000
     singular: bool = False
+    tangent_tol: float = DEFAULT_TANGENT_TOL
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -98,6 +110,8 @@ class Solver:
             int(self.max_steps_per_period) != self.max_steps_per_period or self.max_steps_per_period < 1
         ):
             raise ValueError(f"max_steps_per_period={self.max_steps_per_period!r}: must be a positive integer or None")
+        if not (np.isfinite(self.tangent_tol) and 0.0 <= self.tangent_tol < 1.0):
+            raise ValueError(f"tangent_tol={self.tangent_tol!r}: must be in [0, 1) (0: the state's test alone)")
         if self.singular not in (True, False):
             raise ValueError(f"singular={self.singular!r}: must be True or False")
         if self.singular and not (self.method in ADAPTIVE and self.events):

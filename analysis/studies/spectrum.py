@@ -7,15 +7,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from ..engine.lyapunov import SPECTRUM_COLUMNS, LyapunovSpectrum, history_columns, lyapunov_spectrum
 from ..engine.model import Model
 from ..engine.orbits import protocol_shortfalls
-from ..engine.solver import Solver
+from ..engine.solver import DEFAULT, DEFAULT_TANGENT_TOL, Solver
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .options import count, positive_int
+from .options import count, non_negative_float, positive_int
 from .plotting import new_figure, save
 
 #: The spectrum table's columns.
@@ -141,6 +142,44 @@ def spectrum_figure(
     return save(fig, stem)
 
 
+#: A full spectrum's sum may miss the mean trace of J by this fraction of its size before it is said.
+LIOUVILLE_TOLERANCE = 1e-2
+
+
+def liouville_residual(spectrum: LyapunovSpectrum, tolerance: float = LIOUVILLE_TOLERANCE) -> str:
+    """What is wrong when a full spectrum's sum misses the mean trace of J ("" when it does not).
+
+    Liouville: the exponents of the whole spectrum sum to the time average of trace J along
+    the orbit, exactly (``log |det Phi|`` is its integral); a miss is integration error of
+    the tangent vectors, and the fast exponents are off by about as much.
+
+    Parameters
+    ----------
+    spectrum : LyapunovSpectrum
+        The spectrum (a partial one, fewer exponents than states, is not tested).
+    tolerance : float, optional
+        The miss allowed, relative to ``max(|mean trace|, sum of |exponents|)``.
+
+    Returns
+    -------
+    str
+        The warning, with the sum, the trace and the remedy.
+    """
+    exponents = np.asarray(spectrum.exponents, dtype=float)
+    if len(exponents) < spectrum.n_state:
+        return ""
+    total, trace = float(exponents.sum()), float(spectrum.mean_trace)
+    size = max(abs(trace), float(np.abs(exponents).sum()))
+    if abs(total - trace) <= tolerance * size:
+        return ""
+    return (
+        f"the exponents sum to {total:.4g} 1/s, not to the mean trace of J along the orbit, {trace:.4g} 1/s "
+        f"(Liouville: an exact identity), by {100 * abs(total - trace) / size:.1f} %: the tangent vectors were "
+        "integrated less accurately than the state, and the fast exponents are off by about as much; use a smaller "
+        "--tangent-tol"
+    )
+
+
 def spectrum_study(
     model: Model,
     params: Mapping[str, float] | None,
@@ -181,13 +220,21 @@ def spectrum_study(
         model, model.params(params), transient_s=n_transient_periods * period, window_s=n_periods * period
     )
     if short:
+        remedy = " and ".join(
+            option
+            for option, phrase in (("--transient", "the transient"), ("--periods", "the measured window"))
+            if any(s.startswith(phrase) for s in short)
+        )
         writer.warn(
             f"the exponents rest on too little physical time ({'; '.join(short)}, tau being the slowest decay "
-            "time of the linearisation at rest): they describe the transient from rest; use more --periods"
+            f"time of the linearisation at rest): they may describe the transient, not the attractor; use more {remedy}"
         )
     spectrum = lyapunov_spectrum(
         model, params, n_transient_periods=n_transient_periods, n_periods=n_periods, solver=solver
     )
+    residual = liouville_residual(spectrum)
+    if residual:
+        writer.warn(residual)
     table, history = spectrum_tables(spectrum)
     protocol: dict[str, Any] = dict(spectrum.protocol)
     writer.table("lyapunov_spectrum", table, protocol, columns=COLUMNS)
@@ -199,6 +246,13 @@ def spectrum_study(
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transient", type=count, default=400, help="transient forcing periods (default 400)")
     p.add_argument("--periods", type=positive_int, default=2000, help="averaging forcing periods (default 2000)")
+    p.add_argument(
+        "--tangent-tol",
+        type=non_negative_float,
+        default=DEFAULT_TANGENT_TOL,
+        help=f"reject a step whose error estimate of a tangent vector exceeds this fraction of its norm "
+        f"(default {DEFAULT_TANGENT_TOL:g}; 0: the state's error test alone)",
+    )
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -208,6 +262,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         ctx.out,
         n_transient_periods=args.transient,
         n_periods=args.periods,
+        solver=DEFAULT.replace(tangent_tol=args.tangent_tol),
         table_format=ctx.table_format,
     )
 

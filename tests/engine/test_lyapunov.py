@@ -79,3 +79,59 @@ def test_units_and_tidy_table(chaotic_spectrum):
 )
 def test_kaplan_yorke_dimension(spectrum, expected):
     assert kaplan_yorke(spectrum) == pytest.approx(expected)
+
+
+def test_a_damped_oscillator_at_rest_has_both_exponents_minus_c_over_2m():
+    """At rest (no base motion) the state's own error test lets a step grow to the whole period: the tangent
+    vectors' test (Solver.tangent_tol) rejects such steps, and the spectrum is the linearisation's, Re
+    lambda = -c / 2m = -1 1/s for both exponents (the pair is complex), within three standard errors. Without
+    that test (tangent_tol=0) the same run gave two positive exponents."""
+    from pathlib import Path
+
+    from analysis import load_model
+
+    model = load_model(str(Path(__file__).resolve().parents[2] / "docs" / "examples" / "oscillator.py"))
+    at_rest = model.params({"A": 0.0})
+    c, m = at_rest["c"], at_rest["m"]
+    eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(2), at_rest))
+    assert np.allclose(eigenvalues.real, -c / (2 * m)) and np.all(eigenvalues.imag != 0)  # the closed form
+    spectrum = lyapunov_spectrum(model, at_rest, n_transient_periods=50, n_periods=400)
+    assert np.all(np.abs(spectrum.exponents + c / (2 * m)) <= 3 * spectrum.stderr)
+    assert spectrum.exponents.sum() == pytest.approx(spectrum.mean_trace, rel=1e-2)
+    unguarded = lyapunov_spectrum(model, at_rest, n_transient_periods=50, n_periods=400, solver=Solver(tangent_tol=0))
+    assert np.all(unguarded.exponents > 0)  # what the guard prevents
+
+
+def test_the_tangent_vectors_test_rejects_no_step_of_the_half_car_s_sweeps_so_their_numbers_stand(halfcar):
+    """At the paper's point and alphas the state's steps carry the tangent vector: the window with the test is
+    bit for bit the window without it, and no step was rejected for it. At rest (A = 0) steps are."""
+    from analysis.engine.integrate import Tangent, run_segment
+    from analysis.studies.bifurcation import SWEEP_SOLVER
+
+    def run(params, solver):
+        p = halfcar.params(params)
+        period = halfcar.forcing_period(p)
+        tangent = Tangent(phi=np.eye(8)[:, :1].copy(), qr_t0=0.0, qr_dt=period, history=np.zeros((401, 2)))
+        segment = run_segment(halfcar, halfcar.work(p), 0.0, np.zeros(8), 400 * period, solver, period=period,
+                              tangent=tangent)  # fmt: skip
+        return segment, tangent.log_r.copy()
+
+    for params in ({}, {"alpha": np.radians(2.0)}, {"alpha": np.radians(50.0)}):
+        guarded, log_r = run(params, SWEEP_SOLVER)
+        plain, plain_log_r = run(params, SWEEP_SOLVER.replace(tangent_tol=0.0))
+        assert guarded.n_tangent_rejected == 0 and np.array_equal(guarded.y, plain.y)
+        assert np.array_equal(log_r, plain_log_r) and guarded.n_accepted == plain.n_accepted
+    assert run({"A": 0.0}, SWEEP_SOLVER)[0].n_tangent_rejected > 0
+
+
+def test_a_spectrum_whose_sum_misses_the_mean_trace_is_said(halfcar):
+    """Liouville's identity (sum of the exponents = mean trace of J) holds to 1e-8 at the paper's point; at rest,
+    with the tangent vectors' test off, the sum misses by half the trace, and the study says so."""
+    from analysis.studies.spectrum import liouville_residual
+
+    assert liouville_residual(lyapunov_spectrum(halfcar, None, n_transient_periods=100, n_periods=400)) == ""
+    at_rest = halfcar.params({"A": 0.0})
+    bad = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=100, n_periods=400, solver=Solver(tangent_tol=0))
+    message = liouville_residual(bad)
+    assert message.startswith(f"the exponents sum to {bad.exponents.sum():.4g} 1/s, not to the mean trace of J")
+    assert message.endswith("use a smaller --tangent-tol")

@@ -6,8 +6,12 @@
  *
  * Augmented state z = (y, Phi, s): the NSTATE state components, then the NSTATE x k
  * tangent block (row-major) and the running integral s of trace J (both only when k > 0).
- * The error test uses the state components only, so adding tangent vectors never changes
- * the step sequence or the trajectory.
+ * The error test is the state components', except that a step whose error estimate of a
+ * tangent vector exceeds run->tangent_tol of that vector's norm is rejected as well: where
+ * the state's own test carries the tangent vectors (every step of the half-car's sweeps at
+ * the default tangent_tol) adding them never changes the step sequence or the trajectory;
+ * where it does not (a state at rest within atol, whose steps the state's test lets grow to
+ * the segment's length), the tangent vectors get steps they can be integrated on.
  *
  * Switching surfaces (run->events = 1, DOP853 and Tsit5): g_i(t, y) = 0 from model_switches.
  *  - A branch switch (i < MODEL_NBRANCH) selects between two smooth expressions of the
@@ -740,6 +744,38 @@ static double dop853_error(double K[16][ZMAX], const double *z, const double *zn
     return (err5 == 0.0 && err3 == 0.0) ? 0.0 : fabs(h) * err5 / sqrt((err5 + 0.01 * err3) * NS);
 }
 
+/* The largest error estimate of the k tangent vectors over tol times each vector's RMS norm,
+ * by the method's own error formula (the estimate is linear in the stages: e_ij = sum_q
+ * E[q] K[q][NS + i k + j]). */
+static double tangent_error(const double K[16][ZMAX], const double *z, double h, double tol, int k, int method)
+{
+    double worst = 0.0;
+    for (int j = 0; j < k; ++j) {
+        double norm = 0.0, sum_a = 0.0, sum_b = 0.0;
+        for (int i = 0; i < NS; ++i) norm += z[NS + i * k + j] * z[NS + i * k + j];
+        const double sc = tol * sqrt(norm / NS);
+        if (!(sc > 0.0)) continue;
+        for (int i = 0; i < NS; ++i) {
+            const int c = NS + i * k + j;
+            double a = 0.0, b = 0.0;
+            if (method == HC_TSIT5) {
+                for (int q = 0; q < 7; ++q) a += TS_E[q] * K[q][c];
+            } else {
+                for (int q = 0; q < 13; ++q) a += DOP_E5[q] * K[q][c], b += DOP_E3[q] * K[q][c];
+            }
+            sum_a += (a / sc) * (a / sc);
+            sum_b += (b / sc) * (b / sc);
+        }
+        double e;
+        if (method == HC_TSIT5)
+            e = fabs(h) * sqrt(sum_a / NS);
+        else
+            e = (sum_a == 0.0 && sum_b == 0.0) ? 0.0 : fabs(h) * sum_a / sqrt((sum_a + 0.01 * sum_b) * NS);
+        if (e > worst) worst = e;
+    }
+    return worst;
+}
+
 /* The state of one adaptive integration: everything the event handling reads and changes. */
 typedef struct {
     system_t s;
@@ -776,10 +812,15 @@ static void method_stages(dop_state *st, hc_run *run, double t_new)
         dop853_stages(&st->s, st->t, st->h, t_new, st->zs, st->K, st->znews, st->mode, run);
 }
 
-static double method_error(dop_state *st, const hc_run *run)
+static double method_error(dop_state *st, hc_run *run)
 {
-    if (st->method == HC_TSIT5) return tsit5_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
-    return dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+    const double err = st->method == HC_TSIT5 ? tsit5_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol)
+                                              : dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+    if (st->s.k == 0 || !(run->tangent_tol > 0.0) || !(err <= 1.0)) return err;
+    const double tangent = tangent_error(st->K, st->z, st->h, run->tangent_tol, st->s.k, st->method);
+    if (!(tangent > 1.0)) return err; /* the tangents only ever reject: the state's test sizes the steps */
+    run->n_tangent_rejected++;
+    return tangent;
 }
 
 /* The current step's interpolant over the first `width` components. */

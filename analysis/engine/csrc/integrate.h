@@ -79,6 +79,9 @@ typedef struct {
     double qr_t0, qr_dt;   /* re-orthonormalise at the first step end after qr_t0 + m qr_dt;
                               qr_dt = INFINITY never does, leaving Phi the fundamental matrix */
     double *log_r;         /* k accumulated log|R_jj|, in/out */
+    double tangent_tol;    /* > 0: a step whose error estimate of a tangent vector exceeds tangent_tol
+                              times that vector's norm is rejected (the state's own error test
+                              decides everything else); 0 = the state's test alone */
     double trace_integral; /* in/out: integral of trace J dt along the orbit (+ log|det S| at jumps) */
     double *history;       /* history_cap x (1 + k): t and log_r after each QR */
     long history_cap;
@@ -92,6 +95,7 @@ typedef struct {
     /* --- outcome -------------------------------------------------------------- */
     double t;              /* time reached (the failure time when status != HC_OK) */
     long n_accepted, n_rejected, n_rhs, n_events, n_jumps;
+    long n_tangent_rejected; /* out: of the rejected steps, those the tangent vectors' test rejected */
 } hc_run;
 
 int hc_nstate(void);
