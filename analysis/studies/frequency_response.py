@@ -56,14 +56,17 @@ class Dwell:
     floor_frequency
         Below this forcing frequency (1/period, in Hz), where a response is quasi-static and
         a period-counted dwell would cost thousands of seconds, the dwell lasts as many
-        seconds as at ``floor_frequency`` (at least one period each). None: no bound.
+        seconds as at ``floor_frequency`` (at least one period each). None (the default): no
+        bound, every step gets its periods. A floor is a property of one model's protocol, not
+        of the engine: the paper's uses 1 Hz for the half-car's quasi-static end (0.01 Hz),
+        and 1 Hz would cut every step of a model forced below it (Ueda's oscillator, at 0.16 Hz).
     samples_per_period
         Grid points per period on which ``max |x|`` is taken.
     """
 
     transient_periods: int = 80
     measure_periods: int = 20
-    floor_frequency: float | None = 1.0
+    floor_frequency: float | None = None
     samples_per_period: int = 64
 
     def __post_init__(self) -> None:
@@ -507,7 +510,7 @@ def frequency_response_figure(
         ax.set_yscale("log")
         log_ticks(ax)
         ax.set_ylabel(f"max |{symbol(coord)}| [{model.unit(coord)}]")
-        ax.set_title(f"({letter}) max |{coord}(t)|", fontsize=10)
+        ax.set_title(f"({letter}) max |{symbol(coord)}(t)|", fontsize=10)
         ax.grid(True, which="both", alpha=0.25)
         if ax.get_subplotspec().is_last_row():
             ax.set_xlabel(label(param, model.parameter(param).unit))
@@ -707,9 +710,10 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--floor-frequency",
         type=non_negative_float,
-        default=1.0,
+        default=0.0,
         metavar="HZ",
-        help="below this forcing frequency (1/period) each step lasts as many seconds as there (default 1 Hz; 0: no bound)",
+        help="below this forcing frequency (1/period) each step lasts as many seconds as there (default 0: no "
+        "bound, every step gets --dwell periods; the paper's protocol uses 1)",
     )
     settle_argument(p)
 

@@ -246,6 +246,19 @@ def test_a_dwell_shortened_by_the_floor_frequency_is_said(tmp_path, caplog):
     assert not any("floor frequency" in r.getMessage() for r in caplog.records)
 
 
+def test_the_command_s_frequency_response_gives_every_step_its_dwell_unless_told_otherwise(tmp_path):
+    """No floor frequency by default: Duffing's steps (periods of 3-13 s, all below 1 Hz) each get --dwell
+    periods, 40 + 10; the floor cuts them only when --floor-frequency asks for one."""
+    argv = ["frequency-response", "--model", "duffing", "--start", "0.5", "--stop", "2", "--step", "0.5", "--dwell",
+            "50", "--measure", "10", "--settle", "0", "--quiet"]  # fmt: skip
+    assert cli_main([*argv, "--out", str(tmp_path / "default")]) == 0
+    table = pd.read_csv(tmp_path / "default" / "frequency_response.csv")
+    assert set(table["transient_periods"]) == {40} and set(table["measure_periods"]) == {10}
+    assert cli_main([*argv, "--floor-frequency", "1", "--out", str(tmp_path / "floor")]) == 0
+    table = pd.read_csv(tmp_path / "floor" / "frequency_response.csv")
+    assert table["transient_periods"].max() < 40  # 40 periods of 2 pi / w s, cut to 40 s
+
+
 def test_an_empty_printed_table_says_so(tmp_path, capsys):
     """No jumps in a short Duffing sweep: one line, not pandas' 'Empty DataFrame' dump."""
     from analysis.cli import main as cli_main
