@@ -113,6 +113,17 @@ def _second_start(
     return {**columns, "start_sensitive": [bool(reason)], "sensitive_reason": [reason], "message_second": [""]}
 
 
+def _warn_of_failed_second_starts(writer: Writer, table: pd.DataFrame) -> None:
+    """Say how many second starts failed (their points keep the first run's results, flagged start-sensitive)."""
+    failed = table[table["sensitive_reason"] == "failed"] if "sensitive_reason" in table else table.iloc[:0]
+    if len(failed):
+        writer.warn(
+            f"{len(failed)} of {len(table)} second starts failed (first: {failed['message_second'].iloc[0]}); "
+            "those points keep the first start's results, flagged start_sensitive with sensitive_reason 'failed' "
+            "(a smaller --second-start may stay within the model's range)"
+        )
+
+
 def second_start_columns(model: Model) -> list[str]:
     """The columns a second start adds to the map's table, in order.
 
@@ -594,6 +605,8 @@ def chaos_map_study(
         writer.warn(stderr_shortfall(keep))
     table = writer.run(sweep, executor=executor, progress=progress)
     table = with_columns(table, [x, y, *_measured(model, second_start)])  # every point failed: only its rows
+    if second_start is not None:
+        _warn_of_failed_second_starts(writer, table)
     writer.table(sweep.name, table, sweep.protocol, columns=chaos_map_columns(model, x, second_start))
     path = writer.out / (figure_stem or sweep.name)
     writer.figure(

@@ -499,6 +499,25 @@ def test_a_second_start_that_fails_keeps_the_first_run_and_says_why(models):
             chaos_map(model, None, "F", [4.0], "w", [1.0], second_start=bad)
 
 
+def test_second_starts_that_fail_are_counted_in_a_warning(tmp_path, caplog):
+    """Every second start of a small map fails (1e200 beyond the state bound): the study says how many and why;
+    the points keep their first runs."""
+    import concurrent.futures as cf
+    import logging
+
+    from analysis.studies.chaos_map import chaos_map_study
+
+    with caplog.at_level(logging.WARNING, logger="analysis.studies"):
+        result = chaos_map_study(
+            load_model("duffing"), None, tmp_path, x="F", x_values=[4.0, 5.0], y="w", y_values=[1.0], periods=60,
+            keep=30, second_start=1e200, executor=cf.ThreadPoolExecutor(1), progress=False,
+        )  # fmt: skip
+    table = result.tables["chaos_map_F_w"]
+    assert (table["sensitive_reason"] == "failed").all() and (table["status"] == "ok").all()
+    warning = next(r.getMessage() for r in caplog.records if "second starts failed" in r.getMessage())
+    assert "2 of 2 second starts failed (first: IntegrationError" in warning
+
+
 def test_a_second_start_flags_the_mirror_image_of_an_asymmetric_orbit(models):
     """x'' + 0.05 x' + x^3 = 4 cos t is unchanged by x -> -x, t -> t + T/2, so the mirror image of
     an asymmetric period-1 orbit is another attractor with its period and lambda_1: the run from
