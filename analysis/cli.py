@@ -42,7 +42,7 @@ from derivation import __version__
 
 from .engine.build import BuildError, CacheError, CompilerNotFoundError, LockBusy, exclusive_lock
 from .engine.integrate import IntegrationError
-from .engine.model import builtin_models, load_model
+from .engine.model import Model, builtin_models, load_model
 from .engine.sweeps import LOCK_NAME
 from .engine.workers import WorkerLost, process_pool
 from .fmu import export_fmu
@@ -192,11 +192,29 @@ def _report(result: StudyResult, tables: Sequence[str], command: str, quiet: boo
     return 0
 
 
+#: The relative defect (:meth:`Model.periodicity_defect`) above which the forcing period is said not to be one.
+PERIODICITY_TOLERANCE = 1e-6
+
+
+def _warn_if_not_periodic(model: Model, params: dict[str, float]) -> None:
+    """Warn when the spec's forcing_period is not a period of its right-hand side (the strobe would be no section)."""
+    defect = model.periodicity_defect(params)
+    if defect > PERIODICITY_TOLERANCE:
+        LOG.warning(
+            f"model {model.name!r}: its right-hand side at t + T differs from that at t by {defect:.2g} of its size, "
+            f"T = {model.forcing_period(params):.6g} s being the spec's forcing_period "
+            f"({model.entry.get('forcing_period', '?')}): the strobe times kT are not a Poincare section of this "
+            "forcing, and periods, sections and labels are not the motion's; check forcing_period (2 pi / omega for a "
+            "frequency omega in rad/s)"
+        )
+
+
 def run_study(study: Study, args: argparse.Namespace) -> int:
     """Build the study's context from the common options and run it."""
     model = load_model(args.model, unfreeze=args.unfreeze)
     params = model.params(parse_assignments(args.set))
     coordinates = model.select(args.coordinate, what="--coordinate") if getattr(args, "coordinate", None) else None
+    _warn_if_not_periodic(model, params)
     out = prepare_out(Path(args.out))
     ctx = Context(model, params, out, coordinates, progress=not args.quiet)
     with output_lock(out):

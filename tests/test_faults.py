@@ -958,3 +958,39 @@ def test_a_broken_pipe_that_is_not_stdout_is_an_error(tmp_path, capsys, monkeypa
     monkeypatch.setattr("analysis.cli.load_model", socket_gone)
     assert cli_main(["poincare", "--out", str(tmp_path)]) == 1
     assert_one_error(capsys.readouterr().err, "poincare", "BrokenPipeError: Broken pipe")
+
+
+def test_a_forcing_period_that_is_not_a_period_of_the_forcing_is_said(tmp_path, capsys):
+    """A spec forced by cos(w t), w in rad/s, whose forcing_period is 1 / w instead of 2 pi / w: its right-hand
+    side does not repeat with T, and a study says so (the strobe is no Poincare section); with 2 pi / w, and on
+    the built-in half-car, the defect is rounding."""
+    spec = """
+import sympy as sp
+from derivation.spec import ModelSpec, t
+
+
+def spec():
+    s = ModelSpec("forced_PERIOD", title="a forced linear oscillator", spring_units="si")
+    m = s.parameter("m", 1.0, "kg", "mass", kind="mass")
+    k = s.parameter("k", 100.0, "N/m", "stiffness", kind="stiffness")
+    c = s.parameter("c", 0.5, "kg/s", "damping", kind="damping")
+    w = s.parameter("w", 8.0, "rad/s", "forcing angular frequency", kind="frequency")
+    x = s.coordinate("x", "m", "height")
+    s.point_mass("mass", m, x)
+    s.spring("spring", k, 1, upper=x, lower=0)
+    s.damper("damper", c, upper=x, lower=0)
+    s.force("push", 1.0, sp.cos(w * t), height=x)
+    s.forcing_period = PERIOD
+    return s
+"""
+    said = {}
+    for name, period in (("slip", "1 / w"), ("right", "2 * sp.pi / w")):
+        path = tmp_path / f"{name}.py"
+        path.write_text(spec.replace("forced_PERIOD", f"forced_{name}").replace("PERIOD", period))
+        argv = ["poincare", "--model", str(path), "--points", "3", "--discard", "2", "--out", str(tmp_path / name)]
+        assert cli_main([*argv, "--quiet"]) == 0
+        said[name] = capsys.readouterr().err
+    assert "its right-hand side at t + T differs from that at t by" in said["slip"]
+    assert "T = 0.125 s being the spec's forcing_period" in said["slip"]  # 1 / w at w = 8 rad/s
+    assert said["right"] == ""
+    assert load_model("halfcar").periodicity_defect(None) < 1e-12

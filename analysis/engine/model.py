@@ -476,6 +476,38 @@ class Model:
             )
         return period
 
+    def periodicity_defect(self, p: Mapping[str, float] | None = None) -> float:
+        """How far the right-hand side is from repeating with the forcing period T at ``p``.
+
+        The largest ``|f(t + T, y) - f(t, y)|`` over a few times in the first period and two
+        states (rest, and a small displacement of every state), relative to the largest
+        ``|f(t, y)|`` there: rounding (about 1e-14) for a spec whose ``forcing_period`` is a
+        period of its forcing, of order 1 for one that is not (``1 / omega`` for a frequency
+        ``omega`` in rad/s). The strobe times kT are a Poincare section only in the first case.
+
+        Parameters
+        ----------
+        p : mapping of str to float, optional
+            Overrides of the defaults.
+
+        Returns
+        -------
+        float
+            The relative defect (0 for a right-hand side that does not depend on t).
+        """
+        period = self.forcing_period(p)
+        w = self.work(p)
+        states = (np.zeros(self.n_state), np.full(self.n_state, 1e-3))
+        worst = scale = 0.0
+        for y in states:
+            for t in period * np.array([0.0, 0.137, 0.391, 0.618, 0.853]):
+                now, later = (np.empty(self.n_state) for _ in range(2))
+                self.lib.hc_rhs(float(t), self.ptr(y), self.ptr(w), self.ptr(now))
+                self.lib.hc_rhs(float(t + period), self.ptr(y), self.ptr(w), self.ptr(later))
+                worst = max(worst, float(np.max(np.abs(later - now))))
+                scale = max(scale, float(np.max(np.abs(now))))
+        return worst / scale if scale > 0 else 0.0
+
     # -- coordinates -----------------------------------------------------------------
     def select(self, names: Sequence[str] | None, *, what: str = "coordinate") -> tuple[str, ...]:
         """Validated coordinate names (None or empty: :attr:`observed`).
