@@ -803,9 +803,9 @@ def summary_columns(model: Model, param: str, coordinates: tuple[str, ...]) -> d
     )
     for j in range(1, model.n_state + 1):
         columns[f"mu{j}_re"] = Column(
-            "1", f"real part of the {j}-th Floquet multiplier (largest modulus first)", SOLVED
+            "1", f"real part of Floquet multiplier {j} (numbered by decreasing modulus)", SOLVED
         )
-        columns[f"mu{j}_im"] = Column("1", f"imaginary part of the {j}-th Floquet multiplier", SOLVED)
+        columns[f"mu{j}_im"] = Column("1", f"imaginary part of Floquet multiplier {j}", SOLVED)
     return columns
 
 

@@ -97,7 +97,7 @@ def history_columns(k: int) -> dict[str, Column]:
     for j in range(1, k + 1):
         columns[f"lambda_{j}"] = Column(
             "1/s",
-            f"running estimate of the {j}-th exponent: log stretch since the transient over elapsed time",
+            f"running estimate of exponent {j}: log stretch since the transient over elapsed time",
             INTEGRATED,
         )
     return columns

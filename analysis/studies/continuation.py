@@ -221,7 +221,8 @@ def continuation_figure(
             ax.plot([], [], "-", color=colors[fam], lw=1.4, label=family_label(fam, int(periods.iloc[0])))
         for kind, (marker, color) in MARKERS.items():
             b = table[table["bifurcation"] == kind]
-            ax.plot(b["value"], b[coord], marker, color=color, ms=6.5, mfc="none", mew=1.6, label=kind, zorder=3)
+            if len(b):  # no key entry for a kind of bifurcation that is not there
+                ax.plot(b["value"], b[coord], marker, color=color, ms=6.5, mfc="none", mew=1.6, label=kind, zorder=3)
         ax.set_yscale("log")
         log_ticks(ax)
         ax.set_xlabel(label(param, model.parameter(param).unit))
