@@ -32,7 +32,7 @@ import pandas as pd
 
 from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
-from ..engine.orbits import ORBIT_PERIOD, classify_motion, period_of, same_orbit
+from ..engine.orbits import ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, same_orbit
 from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window, stderr_shortfall
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
@@ -459,6 +459,7 @@ def chaos_map_figure(
         shading="flat",
         rasterized=True,
     )
+    unresolved = _hatch_unresolved(ax, table, x, y, xs, ys, sx, sy)
     failed = table[table["status"] != "ok"]
     if len(failed):
         ax.plot(failed[x] * sx, failed[y] * sy, "x", color="k", ms=3, label="failed point")
@@ -466,7 +467,7 @@ def chaos_map_figure(
     fig.colorbar(mesh, ax=ax, label=r"$\lambda_1$ [1/s] (red: > 0, blue: < 0; chaotic: > 3 standard errors)")
     _label_periods(ax, xs * sx, ys * sy, orbit)
     _draw_marks(ax, marks, sx, sy)
-    if marks or len(failed) or len(flagged):
+    if marks or len(failed) or len(flagged) or unresolved:
         ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
     for axis, name, values, degrees in ((ax.xaxis, x, xs * sx, x_degrees), (ax.yaxis, y, ys * sy, y_degrees)):
         _label_axis(axis, model, name, values, degrees)
@@ -475,6 +476,22 @@ def chaos_map_figure(
         fontsize=11,
     )
     return save(fig, stem)
+
+
+def _hatch_unresolved(
+    ax: Any, table: pd.DataFrame, x: str, y: str, xs: np.ndarray, ys: np.ndarray, sx: float, sy: float
+) -> int:
+    """Hatch the cells labelled neither periodic nor chaotic (a red one is then chaotic); how many there are."""
+    marked = table.assign(_unresolved=(table["motion"] == UNRESOLVED).astype(float)) if "motion" in table else None
+    grid = _on_grid(marked, x, y, xs, ys, "_unresolved") if marked is not None else np.zeros((len(ys), len(xs)))
+    count = int(np.nansum(grid))
+    if count:
+        cells = np.ma.masked_where(~(grid > 0), grid)
+        ax.pcolor(
+            _edges(xs * sx), _edges(ys * sy), cells, hatch="///", facecolor="none", edgecolor="0.3", lw=0.0,
+            label=f"hatched: {UNRESOLVED} (no period; " r"$\lambda_1$ not 3 standard errors above 0)",
+        )  # fmt: skip
+    return count
 
 
 def _label_axis(axis: Any, model: Model, name: str, values: np.ndarray, degrees: bool) -> None:

@@ -563,6 +563,25 @@ def test_a_map_axis_of_one_value_is_drawn_2_percent_of_the_value_wide_with_one_t
     assert ylim == pytest.approx((0.5, 5.0))  # cell edges halfway between 1, 2, 4 and as far beyond the ends
 
 
+def test_the_map_hatches_exactly_the_cells_that_are_neither_periodic_nor_chaotic(models, tmp_path, monkeypatch):
+    """Red means lambda_1 > 0, not chaos: the cells whose label is unresolved carry a hatch (and a key entry), the
+    chaotic and periodic ones none."""
+    from analysis.studies import chaos_map as cm
+
+    saved = []
+    monkeypatch.setattr(cm, "save", lambda fig, stem: saved.append(fig) or [])
+    motion = ["chaotic", "quasi-periodic or long period", "period-1", "quasi-periodic or long period"]
+    table = pd.DataFrame({"F": [1.0, 1.0, 2.0, 2.0], "w": [1.0, 2.0, 1.0, 2.0], "lambda1": [0.3, 0.2, -0.1, -0.01],
+                          "orbit_period": [0, 0, 1, 0], "motion": motion, "status": "ok"})  # fmt: skip
+    cm.chaos_map_figure(models["duffing"], table, tmp_path / "map", x="F", y="w")
+    ax = saved[0].axes[0]
+    hatched = [c for c in ax.collections if c.get_hatch()]
+    assert len(hatched) == 1 and len(hatched[0].get_paths()) == 2  # the two unresolved cells
+    centres = sorted(tuple(np.round(p.vertices[:4].mean(axis=0), 6)) for p in hatched[0].get_paths())
+    assert centres == [(1.0, 2.0), (2.0, 2.0)]  # (F, w) of the unresolved points
+    assert any("hatched" in t.get_text() for t in ax.get_legend().get_texts())
+
+
 def test_a_window_too_short_for_lambda_1_s_standard_error_is_said_before_the_sweep(tmp_path, caplog):
     import concurrent.futures as cf
     import logging
