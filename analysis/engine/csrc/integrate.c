@@ -759,13 +759,20 @@ static double tangent_error(const double K[16][ZMAX], const double *z, double h,
             const int c = NS + i * k + j;
             double a = 0.0, b = 0.0;
             if (method == HC_TSIT5) {
+                HC_UNROLL
                 for (int q = 0; q < 7; ++q) a += TS_E[q] * K[q][c];
             } else {
-                for (int q = 0; q < 13; ++q) a += DOP_E5[q] * K[q][c], b += DOP_E3[q] * K[q][c];
+                HC_UNROLL
+                for (int q = 0; q < 13; ++q) {
+                    if (DOP_E5[q] != 0.0) a += DOP_E5[q] * K[q][c];
+                    if (DOP_E3[q] != 0.0) b += DOP_E3[q] * K[q][c];
+                }
             }
-            sum_a += (a / sc) * (a / sc);
-            sum_b += (b / sc) * (b / sc);
+            sum_a += a * a;
+            sum_b += b * b;
         }
+        sum_a /= sc * sc; /* the RMS norm relative to sc */
+        sum_b /= sc * sc;
         double e;
         if (method == HC_TSIT5)
             e = fabs(h) * sqrt(sum_a / NS);
