@@ -770,6 +770,7 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["-q", "info", "-v"], "--quiet and --verbose: give one of them"),
         (["frequency-response", "--floor-frequency", "-1"],
          "argument --floor-frequency: -1 is not allowed: give a number >= 0"),  # said floor_frequency=-1.0
+        (["lyapunov", "--tangent-tol", "1"], "argument --tangent-tol: 1 is not allowed: give a number in [0, 1)"),
     ],
 )  # fmt: skip
 def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
@@ -800,7 +801,8 @@ def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):
          "dt=2.0 (--dt): the sampling interval exceeds duration=1.0 s (--duration)"),
         # named only the API's arguments: start=4.0, stop=3.0; keep=30 must be in 1..periods (20)
         (["continuation", "--start", "4", "--stop", "3"], "--start 4, --stop 3: need --start < --stop"),
-        (["timeseries", "--dt", "25"], "--dt 25.0: Rosenstein's 10 s horizon must be at least one sample: give --dt < 20"),
+        (["timeseries", "--dt", "2"],
+         "--dt 2.0: Rosenstein's 10 s horizon needs at least 10 samples to fit its linear region: give --dt <= 1 s"),
         (["bifurcation", "--param", "f", "--num", "2", "--periods", "20", "--keep", "30"],
          "keep=30 (--keep) must be in 1..periods (--periods, 20)"),
         (["chaos-map", "--x-num", "2", "--y-num", "2", "--periods", "20", "--keep", "1"],
@@ -975,11 +977,12 @@ def spec():
     k = s.parameter("k", 100.0, "N/m", "stiffness", kind="stiffness")
     c = s.parameter("c", 0.5, "kg/s", "damping", kind="damping")
     w = s.parameter("w", 8.0, "rad/s", "forcing angular frequency", kind="frequency")
+    F = s.parameter("F", 1.0, "N", "force amplitude", kind="force")
     x = s.coordinate("x", "m", "height")
     s.point_mass("mass", m, x)
     s.spring("spring", k, 1, upper=x, lower=0)
     s.damper("damper", c, upper=x, lower=0)
-    s.force("push", 1.0, sp.cos(w * t), height=x)
+    s.force("push", F, sp.cos(w * t), height=x)
     s.forcing_period = PERIOD
     return s
 """
@@ -993,4 +996,6 @@ def spec():
     assert "its right-hand side at t + T differs from that at t by" in said["slip"]
     assert "T = 0.125 s being the spec's forcing_period" in said["slip"]  # 1 / w at w = 8 rad/s
     assert said["right"] == ""
+    slip = load_model(str(tmp_path / "slip.py"))
+    assert slip.periodicity_defect({"F": 1e-10}) > 0.1  # relative to the forcing, not to the springs' forces
     assert load_model("halfcar").periodicity_defect(None) < 1e-12

@@ -427,7 +427,7 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.period = period
     run.max_steps_per_period = solver.max_steps_per_period or 0
     run.subtract_singular = int(solver.singular)
-    run.tangent_tol = solver.tangent_tol
+    run.tangent_tol = solver.tangent_test
     for name, value in LEVERS.items():
         setattr(run, name, value)
     return run

@@ -480,10 +480,11 @@ class Model:
         """How far the right-hand side is from repeating with the forcing period T at ``p``.
 
         The largest ``|f(t + T, y) - f(t, y)|`` over a few times in the first period and two
-        states (rest, and a small displacement of every state), relative to the largest
-        ``|f(t, y)|`` there: rounding (about 1e-14) for a spec whose ``forcing_period`` is a
-        period of its forcing, of order 1 for one that is not (``1 / omega`` for a frequency
-        ``omega`` in rad/s). The strobe times kT are a Poincare section only in the first case.
+        states (rest, and a small displacement of every state), relative to how much ``f``
+        varies over those times at the same state: rounding (about 1e-14) for a spec whose
+        ``forcing_period`` is a period of its forcing, of order 1 for one that is not
+        (``1 / omega`` for a frequency ``omega`` in rad/s), whatever the forcing's amplitude.
+        The strobe times kT are a Poincare section only in the first case.
 
         Parameters
         ----------
@@ -497,16 +498,19 @@ class Model:
         """
         period = self.forcing_period(p)
         w = self.work(p)
-        states = (np.zeros(self.n_state), np.full(self.n_state, 1e-3))
-        worst = scale = 0.0
-        for y in states:
-            for t in period * np.array([0.0, 0.137, 0.391, 0.618, 0.853]):
-                now, later = (np.empty(self.n_state) for _ in range(2))
-                self.lib.hc_rhs(float(t), self.ptr(y), self.ptr(w), self.ptr(now))
-                self.lib.hc_rhs(float(t + period), self.ptr(y), self.ptr(w), self.ptr(later))
-                worst = max(worst, float(np.max(np.abs(later - now))))
-                scale = max(scale, float(np.max(np.abs(now))))
-        return worst / scale if scale > 0 else 0.0
+        times = period * np.array([0.0, 0.137, 0.391, 0.618, 0.853])
+        worst = 0.0
+        for y in (np.zeros(self.n_state), np.full(self.n_state, 1e-3)):
+            now, later = (np.array([self._rhs_at(float(t), y, w) for t in ts]) for ts in (times, times + period))
+            variation = float(np.max(np.ptp(np.vstack([now, later]), axis=0)))  # how much f depends on t at y
+            if variation > 0:
+                worst = max(worst, float(np.max(np.abs(later - now))) / variation)
+        return worst
+
+    def _rhs_at(self, t: float, y: np.ndarray, w: np.ndarray) -> np.ndarray:
+        out = np.empty(self.n_state, dtype=np.float64)
+        self.lib.hc_rhs(t, self.ptr(y), self.ptr(w), self.ptr(out))
+        return out
 
     # -- coordinates -----------------------------------------------------------------
     def select(self, names: Sequence[str] | None, *, what: str = "coordinate") -> tuple[str, ...]:

@@ -22,7 +22,11 @@ import numpy as np
 DEFAULT_RTOL = 1e-8
 DEFAULT_ATOL = 1e-10
 DEFAULT_STEPS_PER_PERIOD = 200
-DEFAULT_TANGENT_TOL = 0.1
+#: Each adaptive method's default ``tangent_tol`` (:class:`Solver`): DOP853's error estimate (5th and 3rd
+#: order) lies far above the error of its 8th-order step, Tsit5's (4th order) near its 5th-order one's,
+#: so Tsit5 needs the tighter bound for the same accuracy (measured on the half-car at rest: each misses
+#: the Liouville identity by 0.4 % and 0.2 % of the mean trace with these).
+DEFAULT_TANGENT_TOL = {"dop853": 1e-2, "tsit5": 1e-3, "rk4": 0.0}
 #: The integration methods and their codes in the C core (``enum hc_method``).
 METHODS = {"dop853": 0, "rk4": 1, "tsit5": 2}
 #: The adaptive methods (error control, events, singular terms).
@@ -70,13 +74,14 @@ class Solver:
     tangent_tol
         DOP853 and Tsit5 with tangent vectors (Lyapunov exponents): a step whose error
         estimate of a tangent vector exceeds ``tangent_tol`` times that vector's norm is
-        rejected; the state's own test sizes every step (0: the state's test alone). The
-        state's steps carry the tangent vectors except where the state rests within ``atol``
-        of an equilibrium: there its test lets a step grow to the segment's length, far beyond
-        what the variational equations can be integrated on (a damped oscillator at rest got
-        exponents of +0.08 and +0.04 1/s instead of -c/2m). The default, 0.1, rejects no step
-        of the half-car's sweeps at the paper's point and alphas (measured: their exponents
-        and trajectories are bit for bit those without it).
+        rejected (0: the state's test alone; None: the method's default,
+        :data:`DEFAULT_TANGENT_TOL`). The state's test sizes every step, unless this one has
+        rejected one and still dominates. Where the state rests within ``atol`` of an
+        equilibrium its own test lets a step grow to the segment's length, far beyond what
+        the variational equations can be integrated on: a damped oscillator at rest got
+        exponents of +0.08 and +0.04 1/s instead of -c/2m = -1. Elsewhere the state's steps
+        carry the tangent vectors nearly everywhere (the tests measure how often this test
+        rejects a step of the paper's sweeps).
     """
 
     method: str = "dop853"
@@ -89,7 +94,7 @@ class Solver:
     state_bound: float | None = 1e6
     max_steps_per_period: int | None = 20_000
     singular: bool = False
-    tangent_tol: float = DEFAULT_TANGENT_TOL
+    tangent_tol: float | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -110,14 +115,21 @@ class Solver:
             int(self.max_steps_per_period) != self.max_steps_per_period or self.max_steps_per_period < 1
         ):
             raise ValueError(f"max_steps_per_period={self.max_steps_per_period!r}: must be a positive integer or None")
-        if not (np.isfinite(self.tangent_tol) and 0.0 <= self.tangent_tol < 1.0):
-            raise ValueError(f"tangent_tol={self.tangent_tol!r}: must be in [0, 1) (0: the state's test alone)")
+        if self.tangent_tol is not None and not (np.isfinite(self.tangent_tol) and 0.0 <= self.tangent_tol < 1.0):
+            raise ValueError(
+                f"tangent_tol={self.tangent_tol!r}: must be in [0, 1) (0: the state's test alone), or None"
+            )
         if self.singular not in (True, False):
             raise ValueError(f"singular={self.singular!r}: must be True or False")
         if self.singular and not (self.method in ADAPTIVE and self.events):
             raise ValueError(
                 "singular=True needs method='dop853' or 'tsit5' with events=True (it acts at located crossings)"
             )
+
+    @property
+    def tangent_test(self) -> float:
+        """The tangent vectors' bound in effect: ``tangent_tol``, or the method's default when it is None."""
+        return DEFAULT_TANGENT_TOL[self.method] if self.tangent_tol is None else float(self.tangent_tol)
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as a plain dict (for sidecars and protocols); ``Solver(**d)`` restores it.

@@ -813,7 +813,8 @@ def rosenstein_lyapunov(
     if n < 50:
         raise TooLittleData(
             f"a series of {arr.size} samples is too short to follow 50 pairs of neighbours over {horizon} samples: "
-            f"it needs {arr.size - n + 50}"
+            f"it needs {arr.size - n + 50}",
+            "pass a shorter horizon",
         )
     curve = _mean_log_divergence(points, n, horizon, theiler, n_reference, seed)
     times = np.arange(horizon + 1) * dt

@@ -180,7 +180,7 @@ def chaos_map_blocks(out: Path) -> list[Block]:
             Block(
                 "figure",
                 path=png,
-                caption="(No figure in the paper.) lambda_1 over (f, alpha): red above zero, blue below; hatched: neither periodic nor chaotic (no period, lambda_1 not three standard errors above zero), so an unhatched red cell is chaotic; numbers: the period; the dashed line is Fig. 5's cut, the star Fig. 7's point.",
+                caption="(No figure in the paper.) lambda_1 over (f, alpha): red above zero, blue below; hatched: neither periodic nor chaotic (no period, lambda_1 not three standard errors above zero), so an unhatched red cell without a period number is chaotic; numbers: the period; the dashed line is Fig. 5's cut, the star Fig. 7's point.",
                 paper_caption=False,
             )
         )

@@ -118,7 +118,8 @@ def _warn_of_failed_second_starts(writer: Writer, table: pd.DataFrame) -> None:
     failed = table[table["sensitive_reason"] == "failed"] if "sensitive_reason" in table else table.iloc[:0]
     if len(failed):
         writer.warn(
-            f"{len(failed)} of {len(table)} second starts failed (first: {failed['message_second'].iloc[0]}); "
+            f"{len(failed)} of {int((table['status'] == 'ok').sum())} second starts failed "
+            f"(first: {failed['message_second'].iloc[0]}); "
             "those points keep the first start's results, flagged start_sensitive with sensitive_reason 'failed' "
             "(a smaller --second-start may stay within the model's range)"
         )

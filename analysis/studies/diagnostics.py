@@ -585,6 +585,10 @@ def _warn_of_failures(writer: Writer, results: Mapping[str, dict[str, Any]], pro
         writer.record_failures("timeseries", attempted, len(failures), f"{coordinate} {name}: {why}", "estimates")
 
 
+#: The fewest samples of Rosenstein's horizon the command accepts (its fit needs a linear region within it).
+ROSENSTEIN_MIN_SAMPLES = 10
+
+
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
     p.add_argument("--dt", type=positive_float, default=0.0043, help="sampling interval in s (default 0.0043 s)")
@@ -597,10 +601,11 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
     if args.samples < 1000:
         raise ValueError(f"--samples {args.samples}: the estimators need at least 1000 samples")
     protocol = SeriesProtocol(discard_periods=args.discard, dt=args.dt, samples=args.samples)
-    if round(protocol.rosenstein_horizon_s / args.dt) < 1:
+    if round(protocol.rosenstein_horizon_s / args.dt) < ROSENSTEIN_MIN_SAMPLES:
         raise ValueError(
-            f"--dt {args.dt}: Rosenstein's {protocol.rosenstein_horizon_s:g} s horizon must be at least one sample: "
-            f"give --dt < {2 * protocol.rosenstein_horizon_s:g} s"
+            f"--dt {args.dt}: Rosenstein's {protocol.rosenstein_horizon_s:g} s horizon needs at least "
+            f"{ROSENSTEIN_MIN_SAMPLES} samples to fit its linear region: give --dt <= "
+            f"{protocol.rosenstein_horizon_s / ROSENSTEIN_MIN_SAMPLES:g} s"
         )
     return diagnostics_study(
         ctx.model,

@@ -101,6 +101,25 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def fraction_below_one(text: str) -> float:
+    """A number in ``[0, 1)`` (``--tangent-tol``: 0 turns it off).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    value = _number(text)
+    if not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a number in [0, 1), or 0 for none")
+    return value
+
+
 def distance_or_zero(upper: float) -> Callable[[str], float]:
     """A number in ``[0, upper]`` (``--settle``: 0 turns it off).
 

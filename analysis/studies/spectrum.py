@@ -16,7 +16,7 @@ from ..engine.orbits import protocol_shortfalls
 from ..engine.solver import DEFAULT, DEFAULT_TANGENT_TOL, Solver
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .options import count, non_negative_float, positive_int
+from .options import count, fraction_below_one, positive_int
 from .plotting import new_figure, save
 
 #: The spectrum table's columns.
@@ -146,7 +146,7 @@ def spectrum_figure(
 LIOUVILLE_TOLERANCE = 1e-2
 
 
-def liouville_residual(spectrum: LyapunovSpectrum, tolerance: float = LIOUVILLE_TOLERANCE) -> str:
+def liouville_residual(spectrum: LyapunovSpectrum, tangent_tol: float, tolerance: float = LIOUVILLE_TOLERANCE) -> str:
     """What is wrong when a full spectrum's sum misses the mean trace of J ("" when it does not).
 
     Liouville: the exponents of the whole spectrum sum to the time average of trace J along
@@ -157,6 +157,8 @@ def liouville_residual(spectrum: LyapunovSpectrum, tolerance: float = LIOUVILLE_
     ----------
     spectrum : LyapunovSpectrum
         The spectrum (a partial one, fewer exponents than states, is not tested).
+    tangent_tol : float
+        The tangent vectors' bound it was integrated with (for the remedy).
     tolerance : float, optional
         The miss allowed, relative to ``max(|mean trace|, sum of |exponents|)``.
 
@@ -175,8 +177,12 @@ def liouville_residual(spectrum: LyapunovSpectrum, tolerance: float = LIOUVILLE_
     return (
         f"the exponents sum to {total:.4g} 1/s, not to the mean trace of J along the orbit, {trace:.4g} 1/s "
         f"(Liouville: an exact identity), by {100 * abs(total - trace) / size:.1f} %: the tangent vectors were "
-        "integrated less accurately than the state, and the fast exponents are off by about as much; use a smaller "
-        "--tangent-tol"
+        "integrated less accurately than the state, and the fast exponents are off by about as much; "
+        + (
+            f"use a smaller --tangent-tol (now {tangent_tol:g})"
+            if tangent_tol > 0
+            else "give --tangent-tol, e.g. 0.001"
+        )
     )
 
 
@@ -232,7 +238,7 @@ def spectrum_study(
     spectrum = lyapunov_spectrum(
         model, params, n_transient_periods=n_transient_periods, n_periods=n_periods, solver=solver
     )
-    residual = liouville_residual(spectrum)
+    residual = liouville_residual(spectrum, Solver.of(solver).tangent_test)
     if residual:
         writer.warn(residual)
     table, history = spectrum_tables(spectrum)
@@ -248,10 +254,10 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--periods", type=positive_int, default=2000, help="averaging forcing periods (default 2000)")
     p.add_argument(
         "--tangent-tol",
-        type=non_negative_float,
-        default=DEFAULT_TANGENT_TOL,
-        help=f"reject a step whose error estimate of a tangent vector exceeds this fraction of its norm "
-        f"(default {DEFAULT_TANGENT_TOL:g}; 0: the state's error test alone)",
+        type=fraction_below_one,
+        default=None,
+        help="reject a step whose error estimate of a tangent vector exceeds this fraction of its norm, in "
+        f"[0, 1) (default {DEFAULT_TANGENT_TOL['dop853']:g}, DOP853's; 0: the state's error test alone)",
     )
 
 

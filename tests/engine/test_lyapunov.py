@@ -84,8 +84,9 @@ def test_kaplan_yorke_dimension(spectrum, expected):
 def test_a_damped_oscillator_at_rest_has_both_exponents_minus_c_over_2m():
     """At rest (no base motion) the state's own error test lets a step grow to the whole period: the tangent
     vectors' test (Solver.tangent_tol) rejects such steps, and the spectrum is the linearisation's, Re
-    lambda = -c / 2m = -1 1/s for both exponents (the pair is complex), within three standard errors. Without
-    that test (tangent_tol=0) the same run gave two positive exponents."""
+    lambda = -c / 2m = -1 1/s for both exponents (the pair is complex), within three standard errors, their
+    sum -c/m to 0.25 % (Liouville), with either method's default bound. (Without the test the same run gave
+    two positive exponents; with DOP853's bound at 0.1 the sum missed by 1.2 %, with Tsit5's at 1e-2 by 1.1 %.)"""
     from pathlib import Path
 
     from analysis import load_model
@@ -95,33 +96,40 @@ def test_a_damped_oscillator_at_rest_has_both_exponents_minus_c_over_2m():
     c, m = at_rest["c"], at_rest["m"]
     eigenvalues = np.linalg.eigvals(model.jacobian(0.0, np.zeros(2), at_rest))
     assert np.allclose(eigenvalues.real, -c / (2 * m)) and np.all(eigenvalues.imag != 0)  # the closed form
-    spectrum = lyapunov_spectrum(model, at_rest, n_transient_periods=50, n_periods=400)
-    assert np.all(np.abs(spectrum.exponents + c / (2 * m)) <= 3 * spectrum.stderr)
-    assert spectrum.exponents.sum() == pytest.approx(spectrum.mean_trace, rel=1e-2)
-    unguarded = lyapunov_spectrum(model, at_rest, n_transient_periods=50, n_periods=400, solver=Solver(tangent_tol=0))
-    assert np.all(unguarded.exponents > 0)  # what the guard prevents
+    for method in ("dop853", "tsit5"):
+        spectrum = lyapunov_spectrum(model, at_rest, n_transient_periods=50, n_periods=400, solver=Solver(method))
+        assert np.all(np.abs(spectrum.exponents + c / (2 * m)) <= 3 * spectrum.stderr), method
+        assert spectrum.exponents.sum() == pytest.approx(-c / m, rel=2.5e-3), method
 
 
-def test_the_tangent_vectors_test_rejects_no_step_of_the_half_car_s_sweeps_so_their_numbers_stand(halfcar):
-    """At the paper's point and alphas the state's steps carry the tangent vector: the window with the test is
-    bit for bit the window without it, and no step was rejected for it. At rest (A = 0) steps are."""
+def test_the_tangent_vectors_test_rejects_almost_no_step_where_the_half_car_moves_and_many_at_rest(halfcar):
+    """Over 1440 periods at the paper's point and at alpha = 2 (a period-2 orbit) and 50 degrees the test rejects
+    at most one step in a thousand, and the period-2 orbit's lambda_1 is the one without the test to 1e-3 1/s.
+    On a flat road (A = 0) the state rests and the test rejects steps throughout: lambda_1 is then the slowest
+    decay of the linearisation at rest (Re lambda = -0.17 1/s; the dampers' branches at rest shift it), where
+    the state's test alone gave +0.014 1/s."""
     from analysis.engine.integrate import Tangent, run_segment
     from analysis.studies.bifurcation import SWEEP_SOLVER
 
-    def run(params, solver):
+    def lambda1(params, solver, periods=1440):
         p = halfcar.params(params)
         period = halfcar.forcing_period(p)
-        tangent = Tangent(phi=np.eye(8)[:, :1].copy(), qr_t0=0.0, qr_dt=period, history=np.zeros((401, 2)))
-        segment = run_segment(halfcar, halfcar.work(p), 0.0, np.zeros(8), 400 * period, solver, period=period,
+        tangent = Tangent(phi=np.eye(8)[:, :1].copy(), qr_t0=0.0, qr_dt=period, history=np.zeros((periods + 1, 2)))
+        segment = run_segment(halfcar, halfcar.work(p), 0.0, np.zeros(8), periods * period, solver, period=period,
                               tangent=tangent)  # fmt: skip
-        return segment, tangent.log_r.copy()
+        return segment, float(tangent.log_r[0]) / (periods * period)
 
     for params in ({}, {"alpha": np.radians(2.0)}, {"alpha": np.radians(50.0)}):
-        guarded, log_r = run(params, SWEEP_SOLVER)
-        plain, plain_log_r = run(params, SWEEP_SOLVER.replace(tangent_tol=0.0))
-        assert guarded.n_tangent_rejected == 0 and np.array_equal(guarded.y, plain.y)
-        assert np.array_equal(log_r, plain_log_r) and guarded.n_accepted == plain.n_accepted
-    assert run({"A": 0.0}, SWEEP_SOLVER)[0].n_tangent_rejected > 0
+        segment, _ = lambda1(params, SWEEP_SOLVER)
+        assert segment.n_tangent_rejected <= 1e-3 * segment.n_accepted, params
+    periodic = {"alpha": np.radians(2.0)}
+    assert lambda1(periodic, SWEEP_SOLVER)[1] == pytest.approx(
+        lambda1(periodic, SWEEP_SOLVER.replace(tangent_tol=0.0))[1], abs=1e-3
+    )
+    at_rest, exponent = lambda1({"A": 0.0}, SWEEP_SOLVER, periods=300)
+    slowest = np.linalg.eigvals(halfcar.jacobian(0.0, np.zeros(8), halfcar.params({"A": 0.0}))).real.max()
+    assert at_rest.n_tangent_rejected > 100 and slowest == pytest.approx(-0.17, abs=0.01)
+    assert 1.5 * slowest < exponent < 0.5 * slowest
 
 
 def test_a_spectrum_whose_sum_misses_the_mean_trace_is_said(halfcar):
@@ -129,9 +137,12 @@ def test_a_spectrum_whose_sum_misses_the_mean_trace_is_said(halfcar):
     with the tangent vectors' test off, the sum misses by half the trace, and the study says so."""
     from analysis.studies.spectrum import liouville_residual
 
-    assert liouville_residual(lyapunov_spectrum(halfcar, None, n_transient_periods=100, n_periods=400)) == ""
+    good = lyapunov_spectrum(halfcar, None, n_transient_periods=100, n_periods=400)
+    assert liouville_residual(good, 0.01) == ""
     at_rest = halfcar.params({"A": 0.0})
     bad = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=100, n_periods=400, solver=Solver(tangent_tol=0))
-    message = liouville_residual(bad)
+    message = liouville_residual(bad, 0.0)
     assert message.startswith(f"the exponents sum to {bad.exponents.sum():.4g} 1/s, not to the mean trace of J")
-    assert message.endswith("use a smaller --tangent-tol")
+    assert message.endswith("give --tangent-tol, e.g. 0.001")
+    loose = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=100, n_periods=400, solver=Solver(tangent_tol=0.1))
+    assert liouville_residual(loose, 0.1).endswith("use a smaller --tangent-tol (now 0.1)")  # misses by 3 %

@@ -7,11 +7,11 @@
  * Augmented state z = (y, Phi, s): the NSTATE state components, then the NSTATE x k
  * tangent block (row-major) and the running integral s of trace J (both only when k > 0).
  * The error test is the state components', except that a step whose error estimate of a
- * tangent vector exceeds run->tangent_tol of that vector's norm is rejected as well: where
- * the state's own test carries the tangent vectors (every step of the half-car's sweeps at
- * the default tangent_tol) adding them never changes the step sequence or the trajectory;
- * where it does not (a state at rest within atol, whose steps the state's test lets grow to
- * the segment's length), the tangent vectors get steps they can be integrated on.
+ * tangent vector exceeds run->tangent_tol of that vector's norm is rejected as well (and the
+ * tangent's error sizes the steps after it while it stays the larger): a run that test never
+ * rejects is step for step the run without it (tangent_tol = 0); a state at rest within atol,
+ * whose steps the state's test lets grow to the segment's length, gets steps its tangent
+ * vectors can be integrated on.
  *
  * Switching surfaces (run->events = 1, DOP853 and Tsit5): g_i(t, y) = 0 from model_switches.
  *  - A branch switch (i < MODEL_NBRANCH) selects between two smooth expressions of the
@@ -803,6 +803,8 @@ typedef struct {
     double zu[ZMAX], znewu[ZMAX]; /* with terms active: the step's start and end in u = y - Pi */
     const double *zs;       /* the step's start as the stages see it: z, or zu */
     double *znews;          /* its end as the stages produce it: znew, or znewu */
+    double tangent_err;     /* the last step's tangent error (tangent_error), 0 when not computed */
+    int tangent_binding;    /* the tangent test rejected a step and still dominates the state's */
 } dop_state;
 
 /* The adaptive method behind four operations: the stages, the error, the dense output and
@@ -823,11 +825,24 @@ static double method_error(dop_state *st, hc_run *run)
 {
     const double err = st->method == HC_TSIT5 ? tsit5_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol)
                                               : dop853_error(st->K, st->z, st->znew, st->h, run->rtol, run->atol);
+    st->tangent_err = 0.0;
     if (st->s.k == 0 || !(run->tangent_tol > 0.0) || !(err <= 1.0)) return err;
-    const double tangent = tangent_error(st->K, st->z, st->h, run->tangent_tol, st->s.k, st->method);
-    if (!(tangent > 1.0)) return err; /* the tangents only ever reject: the state's test sizes the steps */
+    st->tangent_err = tangent_error(st->K, st->z, st->h, run->tangent_tol, st->s.k, st->method);
+    if (!(st->tangent_err > 1.0)) return err; /* the tangents only reject: the state's test sizes the steps */
     run->n_tangent_rejected++;
-    return tangent;
+    st->tangent_binding = 1;
+    return st->tangent_err;
+}
+
+/* The error that sizes the next step after an accepted one: the state's, or, from a tangent
+ * rejection on while the tangent error stays the larger, the tangent's (else the step would
+ * grow tenfold into the next rejection). A run the tangent test never rejects is sized by the
+ * state's error alone. */
+static double sizing_error(dop_state *st, double err)
+{
+    if (!st->tangent_binding) return err;
+    st->tangent_binding = st->tangent_err > err;
+    return fmax(err, st->tangent_err);
 }
 
 /* The current step's interpolant over the first `width` components. */
@@ -1246,6 +1261,8 @@ static void start_state(dop_state *st, hc_run *run, const double *w, unsigned *m
     st->s = (system_t){w, run->k, NS + NS * run->k + (run->k > 0), mismatch, NULL};
     st->events = run->events && MODEL_NSWITCH > 0;
     st->flips_in_place = 0;
+    st->tangent_err = 0.0;
+    st->tangent_binding = 0;
     st->qr_index = run->k > 0 ? (long)floor((t0 - run->qr_t0) / run->qr_dt + 1e-9) : 0;
     st->mode = HC_PHYSICAL;
     st->target = INFINITY;
@@ -1393,7 +1410,8 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
             continue;
         }
         nonfinite_trial = 0;
-        double factor = err == 0.0 ? max_factor : fmin(max_factor, safety * pow(err, -expo));
+        const double sized = sizing_error(st, err);
+        double factor = sized == 0.0 ? max_factor : fmin(max_factor, safety * pow(sized, -expo));
         if (rejected_last) factor = fmin(1.0, factor);
         st->dense_ready = 0;
         if (st->events) {
