@@ -240,6 +240,33 @@ def short_protocol(
     )
 
 
+def warn_of_short_protocol(
+    writer: Writer,
+    model: Model,
+    base: Mapping[str, float],
+    points: Sequence[Mapping[str, float]],
+    periods: int,
+    keep: int,
+    lyapunov: bool = True,
+) -> None:
+    """Warn, before a sweep that may take hours, of :func:`short_protocol` and of a window with no lambda_1 error.
+
+    Parameters
+    ----------
+    writer : Writer
+        The study's writer (the warnings go into its sidecars).
+    model, base, points, periods, keep
+        As in :func:`short_protocol`.
+    lyapunov : bool, optional
+        Whether lambda_1 is computed (else its standard error is not missed).
+    """
+    short = short_protocol(model, base, points, periods=periods, keep=keep)
+    if short:
+        writer.warn(short)
+    if lyapunov and stderr_shortfall(keep):
+        writer.warn(stderr_shortfall(keep))
+
+
 def split_bifurcation(frame: pd.DataFrame, param: str, *, atol: float = 0.0) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The sweep's rows -> (section table ``param, value, strobe_index, states``, per-value lambda_1 table).
 
@@ -522,11 +549,7 @@ def bifurcation_study(
         name=name,
     )
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
-    short = short_protocol(model, sweep.base, [{param: v} for v in values], periods=periods, keep=keep)
-    if short:
-        writer.warn(short)  # before the sweep, which may take hours
-    if lyapunov and stderr_shortfall(keep):
-        writer.warn(stderr_shortfall(keep))
+    warn_of_short_protocol(writer, model, sweep.base, [{param: v} for v in values], periods, keep, lyapunov)
     frame = writer.run(sweep, executor=executor, progress=progress)
     section, per_value = _write_tables(writer, model, sweep, frame, param, lyapunov=lyapunov, degrees=degrees)
     chosen = model.select(coordinates) if coordinates else (model.section_coordinate,)

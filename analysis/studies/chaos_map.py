@@ -33,7 +33,7 @@ import pandas as pd
 from ..engine.integrate import IntegrationError, nudged_start
 from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD, UNRESOLVED, classify_motion, period_of, same_orbit
-from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window, stderr_shortfall
+from ..engine.settle import ALIGN_PERIODS, Window, check_settle, check_window, measure_window
 from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, with_columns
 from ..engine.tables import COMMON, INTEGRATED, Column
@@ -44,8 +44,8 @@ from .bifurcation import (
     SWEEP_SOLVER,
     bifurcation_columns,
     settle_argument,
-    short_protocol,
     sweep_values,
+    warn_of_short_protocol,
 )
 from .options import positive_float, positive_int
 from .plotting import label, new_figure, save
@@ -616,11 +616,7 @@ def chaos_map_study(
     sweep = chaos_map(model, params, x, x_values, y, y_values, **protocol, second_start=second_start, name=name)
     writer = Writer(sweep.name, model, sweep.base, out, table_format)
     grid = [{x: xv, y: yv} for xv in x_values for yv in y_values]
-    short = short_protocol(model, sweep.base, grid, periods=periods, keep=keep)
-    if short:
-        writer.warn(short)  # before the map, which may take hours
-    if stderr_shortfall(keep):
-        writer.warn(stderr_shortfall(keep))
+    warn_of_short_protocol(writer, model, sweep.base, grid, periods, keep)
     table = writer.run(sweep, executor=executor, progress=progress)
     table = with_columns(table, [x, y, *_measured(model, second_start)])  # every point failed: only its rows
     if second_start is not None:

@@ -127,19 +127,24 @@ def spectrum_figure(
     zoom.legend(fontsize=8, loc="lower right", title="bands: final value ±3 s.e.", title_fontsize=8)
     zoom.grid(True, which="both", alpha=0.25)
     zoom.set_title("(b) the largest two, enlarged", fontsize=10)
-    ax2.errorbar(table["index"], lam, yerr=3 * err, fmt="o", ms=4, capsize=2)
-    for i, v in zip(table["index"], lam):
-        ax2.annotate(f"{v:+.3f}", (i, v), xytext=(5, 0), textcoords="offset points", fontsize=7, va="center")
-    ax2.axhline(0, color="0.4", lw=0.7)
-    ax2.set_xlabel("i")
-    ax2.set_ylabel(r"$\lambda_i$ [1/s]")
-    ax2.set_xlim(0.5, len(lam) + 1.2)
-    ax2.set_xticks(range(1, len(lam) + 1))  # the index is an integer (a 2-state model got 1.5, 2.5)
-    ax2.grid(True, alpha=0.25)
-    ax2.set_title("(c) the spectrum (bars ±3 s.e.)", fontsize=10)
+    _spectrum_panel(ax2, table["index"].to_numpy(), lam, err)
     fig.suptitle(title or "Lyapunov spectrum from the variational equations", fontsize=11)
     fig.tight_layout()
     return save(fig, stem)
+
+
+def _spectrum_panel(ax: Any, index: np.ndarray, lam: np.ndarray, err: np.ndarray) -> None:
+    """Panel (c): each exponent against its index, with +-3 standard errors and its value written beside it."""
+    ax.errorbar(index, lam, yerr=3 * err, fmt="o", ms=4, capsize=2)
+    for i, v in zip(index, lam):
+        ax.annotate(f"{v:+.3f}", (i, v), xytext=(5, 0), textcoords="offset points", fontsize=7, va="center")
+    ax.axhline(0, color="0.4", lw=0.7)
+    ax.set_xlabel("i")
+    ax.set_ylabel(r"$\lambda_i$ [1/s]")
+    ax.set_xlim(0.5, len(lam) + 1.2)
+    ax.set_xticks(range(1, len(lam) + 1))  # the index is an integer (a 2-state model got 1.5, 2.5)
+    ax.grid(True, alpha=0.25)
+    ax.set_title("(c) the spectrum (bars ±3 s.e.)", fontsize=10)
 
 
 #: A full spectrum's sum may miss the mean trace of J by this fraction of its size before it is said.
