@@ -80,8 +80,8 @@ typedef struct {
                               qr_dt = INFINITY never does, leaving Phi the fundamental matrix */
     double *log_r;         /* k accumulated log|R_jj|, in/out */
     double tangent_tol;    /* > 0: a step whose error estimate of a tangent vector exceeds tangent_tol
-                              times that vector's norm is rejected (the state's own error test
-                              decides everything else); 0 = the state's test alone */
+                              times that vector's norm is rejected, and the tangent's error sizes the
+                              steps after it while it stays the larger; 0 = the state's test alone */
     double trace_integral; /* in/out: integral of trace J dt along the orbit (+ log|det S| at jumps) */
     double *history;       /* history_cap x (1 + k): t and log_r after each QR */
     long history_cap;
