@@ -201,7 +201,8 @@ def _warn_if_not_periodic(model: Model, params: dict[str, float]) -> None:
     defect = model.periodicity_defect(params)
     if defect > PERIODICITY_TOLERANCE:
         LOG.warning(
-            f"model {model.name!r}: its right-hand side at t + T differs from that at t by {defect:.2g} of its size, "
+            f"model {model.name!r}: its right-hand side at t + T differs from that at t by {defect:.2g} of how much "
+            "it varies with t, "
             f"T = {model.forcing_period(params):.6g} s being the spec's forcing_period "
             f"({model.entry.get('forcing_period', '?')}): the strobe times kT are not a Poincare section of this "
             "forcing, and periods, sections and labels are not the motion's; check forcing_period (2 pi / omega for a "

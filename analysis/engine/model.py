@@ -497,20 +497,14 @@ class Model:
             The relative defect (0 for a right-hand side that does not depend on t).
         """
         period = self.forcing_period(p)
-        w = self.work(p)
         times = period * np.array([0.0, 0.137, 0.391, 0.618, 0.853])
         worst = 0.0
         for y in (np.zeros(self.n_state), np.full(self.n_state, 1e-3)):
-            now, later = (np.array([self._rhs_at(float(t), y, w) for t in ts]) for ts in (times, times + period))
+            now, later = (np.array([self.rhs(float(t), y, p) for t in ts]) for ts in (times, times + period))
             variation = float(np.max(np.ptp(np.vstack([now, later]), axis=0)))  # how much f depends on t at y
             if variation > 0:
                 worst = max(worst, float(np.max(np.abs(later - now))) / variation)
         return worst
-
-    def _rhs_at(self, t: float, y: np.ndarray, w: np.ndarray) -> np.ndarray:
-        out = np.empty(self.n_state, dtype=np.float64)
-        self.lib.hc_rhs(t, self.ptr(y), self.ptr(w), self.ptr(out))
-        return out
 
     # -- coordinates -----------------------------------------------------------------
     def select(self, names: Sequence[str] | None, *, what: str = "coordinate") -> tuple[str, ...]:

@@ -263,8 +263,9 @@ def warn_of_short_protocol(
     short = short_protocol(model, base, points, periods=periods, keep=keep)
     if short:
         writer.warn(short)
-    if lyapunov and stderr_shortfall(keep):
-        writer.warn(stderr_shortfall(keep))
+    no_error = stderr_shortfall(keep) if lyapunov else ""
+    if no_error:
+        writer.warn(no_error)
 
 
 def split_bifurcation(frame: pd.DataFrame, param: str, *, atol: float = 0.0) -> tuple[pd.DataFrame, pd.DataFrame]:

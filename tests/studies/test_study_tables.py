@@ -600,3 +600,19 @@ def test_a_window_too_short_for_lambda_1_s_standard_error_is_said_before_the_swe
     assert "--keep 28: lambda_1 gets no standard error" in messages(keep=28)
     assert "standard error" not in messages(keep=29)
     assert "standard error" not in messages(keep=28, lyapunov=False)  # no lambda_1, nothing missing
+
+
+def test_the_supporting_tables_of_a_full_diagnosis_have_the_columns_an_empty_one_is_written_with():
+    """Where every estimate finds something (3000 samples every 0.05 s), the curves' tables have exactly the
+    columns of SUPPORT_COLUMNS, which a table without rows (an estimate that found nothing) is written with."""
+    from dataclasses import asdict
+
+    from analysis.studies.diagnostics import SUPPORT_COLUMNS, SeriesProtocol, diagnose, sample_series, supporting_tables
+
+    protocol = SeriesProtocol(discard_periods=5, dt=0.05, samples=3000)
+    series = sample_series(load_model("halfcar"), None, protocol)["x_b"].to_numpy()
+    result = diagnose(series, asdict(protocol))
+    assert result["failures"] == {}
+    tables = supporting_tables({"x_b": result})
+    assert {name: tuple(frame.columns) for name, frame in tables.items()} == SUPPORT_COLUMNS
+    assert all(len(frame) for frame in tables.values())
