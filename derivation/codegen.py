@@ -80,6 +80,15 @@ static inline int hc_branch(unsigned mode, unsigned *mismatch, int i, double g)
 #endif
 #define HC_BRANCH(i, g) hc_branch(mode, mismatch, (i), (g))"""
 
+TRIG_MACROS = """\
+/* sin and cos of the per-step functions. The simulation core defines HC_SIN and HC_COS as
+ * its inline kernels (analysis/engine/csrc/hc_trig.h) before it includes this model; any
+ * other translation unit (an FMU's) gets the C library's. */
+#ifndef HC_SIN
+#define HC_SIN sin
+#define HC_COS cos
+#endif"""
+
 
 @dataclass(frozen=True)
 class GeneratedModel:
@@ -336,7 +345,7 @@ def _printers(
     names.update({s: f"y[{i}]" for i, s in enumerate(state)})
     names.update({p: f"w[{i}]" for i, p in enumerate(params)})
     names.update({c: f"w[{len(params) + i}]" for i, (c, _) in enumerate(constants)})
-    return ModelCPrinter(names), ModelCPrinter({p: f"p[{i}]" for i, p in enumerate(params)})
+    return ModelCPrinter(names, trig_macros=True), ModelCPrinter({p: f"p[{i}]" for i, p in enumerate(params)})
 
 
 def _functions(symbolic: _Symbolic, hoisted: _Hoisted, nonzero: list[tuple[int, int]], n_param: int) -> _Functions:
@@ -694,6 +703,8 @@ def _header(
         f"#define MODEL_NOUTPUT {n_outputs}",
         "",
         MODE_MACROS,
+        "",
+        TRIG_MACROS,
         "",
         "/* State y[i]:",
     ]

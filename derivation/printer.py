@@ -16,13 +16,16 @@ each leaves the value unchanged:
 A branch (eq. (3) among them) is printed as ``HC_BRANCH(i, g) ? on : off``: the sign of
 ``g`` decides unless the caller froze branch ``i`` in ``mode`` (see the generated header). Then common-subexpression elimination (``sympy.cse``) and
 a C99 printer that writes ``|x|^(1/2)`` as ``sqrt(fabs(x))``, ``|x|^(1/4)`` as
-``sqrt(sqrt(fabs(x)))`` and small integer powers as products.
+``sqrt(sqrt(fabs(x)))`` and small integer powers as products. The per-step functions call
+``sin`` and ``cos`` through the macros ``HC_SIN`` and ``HC_COS`` (see ``TRIG_MACROS`` in
+:mod:`derivation.codegen`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
@@ -56,11 +59,19 @@ class ModelCPrinter(C99CodePrinter):
     ----------
     names : dict of sympy.Symbol to str
         The C name of each symbol (``p[3]``, ``y[0]``, ...).
+    trig_macros : bool
+        Print ``sin`` and ``cos`` as the macros ``HC_SIN`` and ``HC_COS`` (the per-step
+        functions: the simulation core defines them as its inline kernels, any other
+        translation unit gets the C library's through the generated header), or as the C
+        library's ``sin`` and ``cos`` (the once-per-parameter-set functions).
     """
 
-    def __init__(self, names: dict[sp.Symbol, str]):
+    def __init__(self, names: dict[sp.Symbol, str], *, trig_macros: bool = False):
         super().__init__({"math_macros": {}})
         self._names = names
+        if trig_macros:
+            known: dict[str, Any] = dict(self.known_functions)  # type: ignore[has-type]
+            self.known_functions = {**known, "sin": "HC_SIN", "cos": "HC_COS"}
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         if expr in self._names:

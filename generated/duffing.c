@@ -20,7 +20,7 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
 {
     (void)mode; (void)mismatch;
     dy[0] = y[1];
-    dy[1] = w[6]*(w[4]*cos(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
+    dy[1] = w[6]*(w[4]*HC_COS(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
@@ -38,7 +38,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 {
     (void)mode; (void)mismatch;
     dy[0] = y[1];
-    dy[1] = w[6]*(w[4]*cos(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
+    dy[1] = w[6]*(w[4]*HC_COS(t*w[5]) + w[7]*y[0] + w[8]*y[1] + w[9]*(y[0]*y[0]*y[0]));
     *trace = w[11];
     const double J1_0 = w[6]*(w[7] + w[10]*(y[0]*y[0]));
     const double J1_1 = w[11];

@@ -132,7 +132,7 @@ static void model_prepare(const double *restrict p, double *restrict w)
 static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[26]*x1 + y[4] - y[6];
     const double x3 = x2*(HC_BRANCH(0, x2) ? w[14] : w[15]);
@@ -141,15 +141,15 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
     const double x6 = 100.0*y[0];
     const double x7 = -x6;
     const double x8 = 100.0*y[2];
-    const double x9 = sin(y[1]);
+    const double x9 = HC_SIN(y[1]);
     const double x10 = -x8;
     const double x11 = (w[30] + w[31]*x9 + x10 + x6)*sqrt(fabs(w[28] + w[29]*x9 + x7 + x8));
     const double x12 = 100.0*y[3];
     const double x13 = -x12;
     const double x14 = (w[35] + w[36]*x9 + x13 + x6)*sqrt(fabs(w[34]*x9 + w[33] + x12 + x7));
     const double x15 = w[45]*t;
-    const double x16 = cos(x15);
-    const double x17 = sin(x15);
+    const double x16 = HC_COS(x15);
+    const double x17 = HC_SIN(x15);
     const double x18 = w[55]*x17 + w[59]*x16;
     dy[0] = y[4];
     dy[1] = y[5];
@@ -168,14 +168,14 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x0 = 100.0*y[0];
     const double x1 = -x0;
     const double x2 = 100.0*y[2];
-    const double x3 = sin(y[1]);
+    const double x3 = HC_SIN(y[1]);
     const double x4 = sqrt(fabs(w[28] + w[29]*x3 + x1 + x2));
     const double x5 = w[62]*x4;
     const double x6 = 100.0*y[3];
     const double x7 = sqrt(fabs(w[34]*x3 + w[33] + x1 + x6));
     const double x8 = w[63]*x7;
     const double x9 = y[5]*x3;
-    const double x10 = cos(y[1]);
+    const double x10 = HC_COS(y[1]);
     const double x11 = y[5]*x10;
     const double x12 = w[26]*x11 + y[4] - y[6];
     const double x13 = (HC_BRANCH(0, x12) ? w[14] : w[15]);
@@ -194,7 +194,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x26 = -x2;
     const double x27 = -x6;
     const double x28 = w[45]*t;
-    const double x29 = sin(x28);
+    const double x29 = HC_SIN(x28);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 0.0;
@@ -254,7 +254,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     jac[56] = w[84]*x7;
     jac[57] = w[52]*(w[38]*x16*x9 + w[85]*x18);
     jac[58] = 0.0;
-    jac[59] = w[52]*(w[86]*sqrt(sqrt(fabs(w[48]*(w[55]*x29 + w[59]*cos(x28)) + w[58] + x27))) + x8);
+    jac[59] = w[52]*(w[86]*sqrt(sqrt(fabs(w[48]*(w[55]*x29 + w[59]*HC_COS(x28)) + w[58] + x27))) + x8);
     jac[60] = w[52]*x16;
     jac[61] = w[87]*x21;
     jac[62] = 0.0;
@@ -265,7 +265,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[26]*x1 + y[4] - y[6];
     const double x3 = (HC_BRANCH(0, x2) ? w[14] : w[15]);
@@ -276,7 +276,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x8 = 100.0*y[0];
     const double x9 = -x8;
     const double x10 = 100.0*y[2];
-    const double x11 = sin(y[1]);
+    const double x11 = HC_SIN(y[1]);
     const double x12 = sqrt(fabs(w[28] + w[29]*x11 + x10 + x9));
     const double x13 = -x10;
     const double x14 = x12*(w[30] + w[31]*x11 + x13 + x8);
@@ -285,8 +285,8 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x17 = -x15;
     const double x18 = x16*(w[35] + w[36]*x11 + x17 + x8);
     const double x19 = w[45]*t;
-    const double x20 = cos(x19);
-    const double x21 = sin(x19);
+    const double x20 = HC_COS(x19);
+    const double x21 = HC_SIN(x19);
     const double x22 = sqrt(sqrt(fabs(w[47] + w[48]*x21 + x13)));
     const double x23 = w[55]*x21 + w[59]*x20;
     const double x24 = sqrt(sqrt(fabs(w[48]*x23 + w[58] + x17)));
@@ -360,28 +360,28 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
 {
     (void)t; (void)y; (void)w; (void)g;
-    const double x0 = y[5]*cos(y[1]);
-    const double x1 = sin(y[1]);
+    const double x0 = y[5]*HC_COS(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[45]*t;
-    const double x3 = sin(x2);
+    const double x3 = HC_SIN(x2);
     g[0] = w[26]*x0 + y[4] - y[6];
     g[1] = w[5]*x0 + y[4] - y[7];
     g[2] = w[26]*x1 + w[88] + y[0] - y[2];
     g[3] = w[89] + w[5]*x1 + y[0] - y[3];
     g[4] = w[90] + w[91]*x3 + y[2];
-    g[5] = w[91]*(w[55]*x3 + w[59]*cos(x2)) + w[92] + y[3];
+    g[5] = w[91]*(w[55]*x3 + w[59]*HC_COS(x2)) + w[92] + y[3];
 }
 
 /* Gradients of the switching functions: grad[i*N + j] = d g_i / d y_j, dgdt[i] = d g_i / d t. */
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt)
 {
     (void)t; (void)y; (void)w; (void)grad; (void)dgdt;
-    const double x0 = y[5]*sin(y[1]);
-    const double x1 = cos(y[1]);
+    const double x0 = y[5]*HC_SIN(y[1]);
+    const double x1 = HC_COS(y[1]);
     const double x2 = w[26]*x1;
     const double x3 = w[5]*x1;
     const double x4 = w[45]*t;
-    const double x5 = cos(x4);
+    const double x5 = HC_COS(x4);
     grad[0] = 0.0;
     grad[1] = w[4]*x0;
     grad[2] = 0.0;
@@ -435,7 +435,7 @@ static inline void model_switch_gradients(double t, const double *restrict y, co
     dgdt[2] = 0.0;
     dgdt[3] = 0.0;
     dgdt[4] = w[44]*x5;
-    dgdt[5] = w[44]*(w[55]*x5 + w[56]*sin(x4));
+    dgdt[5] = w[44]*(w[55]*x5 + w[56]*HC_SIN(x4));
 }
 
 /* Element outputs (the manifest's `outputs`), with the damper branches decided by the signs. */
@@ -445,7 +445,7 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     const unsigned mode = HC_PHYSICAL;
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
-    const double x0 = sin(y[1]);
+    const double x0 = HC_SIN(y[1]);
     const double x1 = 100.0*y[0];
     const double x2 = 100.0*y[2];
     const double x3 = -x2;
@@ -453,10 +453,10 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     const double x5 = 100.0*y[3];
     const double x6 = -x5;
     const double x7 = w[45]*t;
-    const double x8 = sin(x7);
-    const double x9 = cos(x7);
+    const double x8 = HC_SIN(x7);
+    const double x9 = HC_COS(x7);
     const double x10 = w[55]*x8 + w[59]*x9;
-    const double x11 = y[5]*cos(y[1]);
+    const double x11 = y[5]*HC_COS(y[1]);
     const double x12 = w[26]*x11 + y[4] - y[6];
     const double x13 = w[5]*x11 + y[4] - y[7];
     const double x14 = w[44]*x9 + y[6];
@@ -486,7 +486,7 @@ static inline void model_singular(double t, const double *restrict y, const doub
     const unsigned mode = HC_PHYSICAL;
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     b[0] = 0.0;
     b[1] = 0.0;
     b[2] = 0.0;

@@ -182,14 +182,14 @@ static void model_prepare(const double *restrict p, double *restrict w)
 static inline void model_rhs(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, double *restrict dy)
 {
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[35]*x1 + y[4] - y[6];
     const double x3 = x2*(HC_BRANCH(0, x2) ? w[14] : w[15]);
     const double x4 = w[5]*x1 + y[4] - y[7];
     const double x5 = x4*(HC_BRANCH(1, x4) ? w[16] : w[17]);
     const double x6 = -y[0];
-    const double x7 = sin(y[1]);
+    const double x7 = HC_SIN(y[1]);
     const double x8 = w[47] + w[4]*x7 + x6 + y[2];
     const double x9 = (HC_BRANCH(6, x8) ? w[24]*(x8*x8) : 0.0);
     const double x10 = w[48] + w[49]*x7 + x6 + y[3];
@@ -211,8 +211,8 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
     const double x26 = w[49]*x0;
     const double x27 = w[4]*x0;
     const double x28 = w[57]*t;
-    const double x29 = sin(x28);
-    const double x30 = cos(x28);
+    const double x29 = HC_SIN(x28);
+    const double x30 = HC_COS(x28);
     const double x31 = w[58]*(w[59]*x30 + y[6]) + w[60]*(w[63] + w[64]*x29 + x17)*sqrt(sqrt(fabs(w[61] + w[62]*x29 + x18)));
     const double x32 = w[69]*x29 + w[70]*x30;
     const double x33 = w[71]*(w[59]*(w[69]*x30 + w[72]*x29) + y[7]) + w[73]*(w[64]*x32 + w[75] + x14)*sqrt(sqrt(fabs(w[62]*x32 + w[74] + x15)));
@@ -233,7 +233,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x0 = 100.0*y[0];
     const double x1 = -x0;
     const double x2 = 100.0*y[2];
-    const double x3 = sin(y[1]);
+    const double x3 = HC_SIN(y[1]);
     const double x4 = sqrt(fabs(w[38] + w[39]*x3 + x1 + x2));
     const double x5 = w[76]*x4;
     const double x6 = 100.0*y[3];
@@ -267,7 +267,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x34 = w[48] + x27 + x33 + y[3];
     const double x35 = (HC_BRANCH(8, x34) ? 1.0 : 0.0);
     const double x36 = w[28]*x35;
-    const double x37 = cos(y[1]);
+    const double x37 = HC_COS(y[1]);
     const double x38 = y[5]*x37;
     const double x39 = w[35]*x38 + y[4] - y[6];
     const double x40 = (HC_BRANCH(0, x39) ? w[14] : w[15]);
@@ -311,9 +311,9 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x78 = w[120]*x30;
     const double x79 = w[26]*x16;
     const double x80 = w[57]*t;
-    const double x81 = sin(x80);
+    const double x81 = HC_SIN(x80);
     const double x82 = sqrt(sqrt(fabs(w[61] + w[62]*x81 + x74)));
-    const double x83 = cos(x80);
+    const double x83 = HC_COS(x80);
     const double x84 = (HC_BRANCH(3, w[58]*(w[59]*x83 + y[6]) + w[60]*x82*(w[63] + w[64]*x81 + x2)) ? 1.0 : 0.0)*(HC_BRANCH(2, w[20]*x81 + w[56] + x13) ? 1.0 : 0.0);
     const double x85 = w[125]*x35;
     const double x86 = w[30]*x24;
@@ -390,7 +390,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 static inline void model_rhs_jmul(double t, const double *restrict y, const double *restrict w, unsigned mode, unsigned *restrict mismatch, int k, const double *restrict phi, double *restrict dy, double *restrict dphi, double *restrict trace)
 {
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     const double x1 = y[5]*x0;
     const double x2 = w[35]*x1 + y[4] - y[6];
     const double x3 = (HC_BRANCH(0, x2) ? w[14] : w[15]);
@@ -399,7 +399,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x6 = (HC_BRANCH(1, x5) ? w[16] : w[17]);
     const double x7 = x5*x6;
     const double x8 = -y[0];
-    const double x9 = sin(y[1]);
+    const double x9 = HC_SIN(y[1]);
     const double x10 = w[4]*x9;
     const double x11 = w[47] + x10 + x8 + y[2];
     const double x12 = (HC_BRANCH(6, x11) ? w[24]*(x11*x11) : 0.0);
@@ -427,9 +427,9 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x34 = w[49]*x0;
     const double x35 = w[4]*x0;
     const double x36 = w[57]*t;
-    const double x37 = sin(x36);
+    const double x37 = HC_SIN(x36);
     const double x38 = w[20]*x37 + w[56] + x26;
-    const double x39 = cos(x36);
+    const double x39 = HC_COS(x36);
     const double x40 = sqrt(sqrt(fabs(w[61] + w[62]*x37 + x24)));
     const double x41 = w[58]*(w[59]*x39 + y[6]) + w[60]*x40*(w[63] + w[64]*x37 + x22);
     const double x42 = w[69]*x37 + w[70]*x39;
@@ -551,17 +551,17 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
 {
     (void)t; (void)y; (void)w; (void)g;
-    const double x0 = y[5]*cos(y[1]);
+    const double x0 = y[5]*HC_COS(y[1]);
     const double x1 = -y[2];
     const double x2 = w[57]*t;
-    const double x3 = sin(x2);
-    const double x4 = cos(x2);
+    const double x3 = HC_SIN(x2);
+    const double x4 = HC_COS(x2);
     const double x5 = 100.0*y[2];
     const double x6 = -y[3];
     const double x7 = w[69]*x3 + w[70]*x4;
     const double x8 = 100.0*y[3];
     const double x9 = -y[0];
-    const double x10 = sin(y[1]);
+    const double x10 = HC_SIN(y[1]);
     const double x11 = w[35]*x10 + x1 + y[0];
     const double x12 = w[5]*x10 + x6 + y[0];
     g[0] = w[35]*x0 + y[4] - y[6];
@@ -582,14 +582,14 @@ static inline void model_switches(double t, const double *restrict y, const doub
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt)
 {
     (void)t; (void)y; (void)w; (void)grad; (void)dgdt;
-    const double x0 = y[5]*sin(y[1]);
-    const double x1 = cos(y[1]);
+    const double x0 = y[5]*HC_SIN(y[1]);
+    const double x1 = HC_COS(y[1]);
     const double x2 = w[35]*x1;
     const double x3 = w[5]*x1;
     const double x4 = w[57]*t;
-    const double x5 = sin(x4);
+    const double x5 = HC_SIN(x4);
     const double x6 = sqrt(sqrt(fabs(w[61] + w[62]*x5 - 100.0*y[2])));
-    const double x7 = cos(x4);
+    const double x7 = HC_COS(x4);
     const double x8 = w[69]*x5 + w[70]*x7;
     const double x9 = sqrt(sqrt(fabs(w[62]*x8 + w[74] - 100.0*y[3])));
     const double x10 = w[69]*x7 + w[72]*x5;
@@ -711,7 +711,7 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
     const double x0 = -y[2];
-    const double x1 = sin(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[35]*x1 + x0 + y[0];
     const double x3 = 100.0*y[0];
     const double x4 = 100.0*y[2];
@@ -721,13 +721,13 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     const double x8 = w[5]*x1 + x7 + y[0];
     const double x9 = 100.0*y[3];
     const double x10 = -x9;
-    const double x11 = y[5]*cos(y[1]);
+    const double x11 = y[5]*HC_COS(y[1]);
     const double x12 = w[35]*x11 + y[4] - y[6];
     const double x13 = w[5]*x11 + y[4] - y[7];
     const double x14 = w[57]*t;
-    const double x15 = sin(x14);
+    const double x15 = HC_SIN(x14);
     const double x16 = w[20]*x15 + w[56] + x0;
-    const double x17 = cos(x14);
+    const double x17 = HC_COS(x14);
     const double x18 = w[58]*(w[59]*x17 + y[6]) + w[60]*(w[63] + w[64]*x15 + x4)*sqrt(sqrt(fabs(w[61] + w[62]*x15 + x5)));
     const double x19 = w[69]*x15 + w[70]*x17;
     const double x20 = w[20]*x19 + w[68] + x7;
@@ -768,7 +768,7 @@ static inline void model_singular(double t, const double *restrict y, const doub
     const unsigned mode = HC_PHYSICAL;
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     b[0] = 0.0;
     b[1] = 0.0;
     b[2] = 0.0;

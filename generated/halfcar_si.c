@@ -99,20 +99,20 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
 {
     (void)mode; (void)mismatch;
     const double x0 = -y[0];
-    const double x1 = sin(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = -y[2];
     const double x3 = (w[26]*x1 + w[29] + x2 + y[0])*sqrt(fabs(w[28] + w[4]*x1 + x0 + y[2]));
     const double x4 = -y[3];
     const double x5 = (w[33] + w[5]*x1 + x4 + y[0])*sqrt(fabs(w[31] + w[32]*x1 + x0 + y[3]));
-    const double x6 = cos(y[1]);
+    const double x6 = HC_COS(y[1]);
     const double x7 = y[5]*x6;
     const double x8 = w[26]*x7 + y[4] - y[6];
     const double x9 = x8*(HC_BRANCH(0, x8) ? w[14] : w[15]);
     const double x10 = w[5]*x7 + y[4] - y[7];
     const double x11 = x10*(HC_BRANCH(1, x10) ? w[16] : w[17]);
     const double x12 = w[41]*t;
-    const double x13 = cos(x12);
-    const double x14 = sin(x12);
+    const double x13 = HC_COS(x12);
+    const double x14 = HC_SIN(x12);
     const double x15 = w[49]*x14 + w[53]*x13;
     dy[0] = y[4];
     dy[1] = y[5];
@@ -129,14 +129,14 @@ static inline void model_jac(double t, const double *restrict y, const double *r
 {
     (void)mode; (void)mismatch;
     const double x0 = -y[0];
-    const double x1 = sin(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[4]*x1;
     const double x3 = sqrt(fabs(w[28] + x0 + x2 + y[2]));
     const double x4 = w[55]*x3;
     const double x5 = w[32]*x1;
     const double x6 = sqrt(fabs(w[31] + x0 + x5 + y[3]));
     const double x7 = w[56]*x6;
-    const double x8 = cos(y[1]);
+    const double x8 = HC_COS(y[1]);
     const double x9 = y[5]*x8;
     const double x10 = w[26]*x9 + y[4] - y[6];
     const double x11 = (HC_BRANCH(0, x10) ? w[14] : w[15]);
@@ -157,7 +157,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x26 = -y[3];
     const double x27 = -y[2];
     const double x28 = w[41]*t;
-    const double x29 = sin(x28);
+    const double x29 = HC_SIN(x28);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 0.0;
@@ -217,7 +217,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     jac[56] = w[77]*x6;
     jac[57] = w[46]*(w[78]*x18 + y[5]*x15*x5);
     jac[58] = 0.0;
-    jac[59] = w[46]*(w[79]*sqrt(sqrt(fabs(w[20]*(w[49]*x29 + w[53]*cos(x28)) + w[52] + x26))) + x7);
+    jac[59] = w[46]*(w[79]*sqrt(sqrt(fabs(w[20]*(w[49]*x29 + w[53]*HC_COS(x28)) + w[52] + x26))) + x7);
     jac[60] = w[46]*x15;
     jac[61] = w[80]*x21;
     jac[62] = 0.0;
@@ -229,7 +229,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 {
     (void)mode; (void)mismatch;
     const double x0 = -y[0];
-    const double x1 = sin(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[4]*x1;
     const double x3 = sqrt(fabs(w[28] + x0 + x2 + y[2]));
     const double x4 = -y[2];
@@ -240,7 +240,7 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x9 = -y[3];
     const double x10 = w[5]*x1;
     const double x11 = x8*(w[33] + x10 + x9 + y[0]);
-    const double x12 = cos(y[1]);
+    const double x12 = HC_COS(y[1]);
     const double x13 = y[5]*x12;
     const double x14 = w[26]*x13 + y[4] - y[6];
     const double x15 = (HC_BRANCH(0, x14) ? w[14] : w[15]);
@@ -249,8 +249,8 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x18 = (HC_BRANCH(1, x17) ? w[16] : w[17]);
     const double x19 = x17*x18;
     const double x20 = w[41]*t;
-    const double x21 = cos(x20);
-    const double x22 = sin(x20);
+    const double x21 = HC_COS(x20);
+    const double x22 = HC_SIN(x20);
     const double x23 = sqrt(sqrt(fabs(w[20]*x22 + w[43] + x4)));
     const double x24 = w[49]*x22 + w[53]*x21;
     const double x25 = sqrt(sqrt(fabs(w[20]*x24 + w[52] + x9)));
@@ -323,28 +323,28 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
 static inline void model_switches(double t, const double *restrict y, const double *restrict w, double *restrict g)
 {
     (void)t; (void)y; (void)w; (void)g;
-    const double x0 = y[5]*cos(y[1]);
-    const double x1 = sin(y[1]);
+    const double x0 = y[5]*HC_COS(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[41]*t;
-    const double x3 = sin(x2);
+    const double x3 = HC_SIN(x2);
     g[0] = w[26]*x0 + y[4] - y[6];
     g[1] = w[5]*x0 + y[4] - y[7];
     g[2] = w[26]*x1 + w[29] + y[0] - y[2];
     g[3] = w[33] + w[5]*x1 + y[0] - y[3];
     g[4] = w[44] + w[45]*x3 + y[2];
-    g[5] = w[45]*(w[49]*x3 + w[53]*cos(x2)) + w[54] + y[3];
+    g[5] = w[45]*(w[49]*x3 + w[53]*HC_COS(x2)) + w[54] + y[3];
 }
 
 /* Gradients of the switching functions: grad[i*N + j] = d g_i / d y_j, dgdt[i] = d g_i / d t. */
 static inline void model_switch_gradients(double t, const double *restrict y, const double *restrict w, double *restrict grad, double *restrict dgdt)
 {
     (void)t; (void)y; (void)w; (void)grad; (void)dgdt;
-    const double x0 = y[5]*sin(y[1]);
-    const double x1 = cos(y[1]);
+    const double x0 = y[5]*HC_SIN(y[1]);
+    const double x1 = HC_COS(y[1]);
     const double x2 = w[26]*x1;
     const double x3 = w[5]*x1;
     const double x4 = w[41]*t;
-    const double x5 = cos(x4);
+    const double x5 = HC_COS(x4);
     grad[0] = 0.0;
     grad[1] = w[4]*x0;
     grad[2] = 0.0;
@@ -398,7 +398,7 @@ static inline void model_switch_gradients(double t, const double *restrict y, co
     dgdt[2] = 0.0;
     dgdt[3] = 0.0;
     dgdt[4] = w[40]*x5;
-    dgdt[5] = w[40]*(w[49]*x5 + w[50]*sin(x4));
+    dgdt[5] = w[40]*(w[49]*x5 + w[50]*HC_SIN(x4));
 }
 
 /* Element outputs (the manifest's `outputs`), with the damper branches decided by the signs. */
@@ -409,18 +409,18 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
     const double x0 = -y[2];
-    const double x1 = sin(y[1]);
+    const double x1 = HC_SIN(y[1]);
     const double x2 = w[26]*x1 + w[29] + x0 + y[0];
     const double x3 = -y[0];
     const double x4 = -y[3];
     const double x5 = w[33] + w[5]*x1 + x4 + y[0];
     const double x6 = w[41]*t;
-    const double x7 = sin(x6);
+    const double x7 = HC_SIN(x6);
     const double x8 = w[44] + w[45]*x7 + y[2];
-    const double x9 = cos(x6);
+    const double x9 = HC_COS(x6);
     const double x10 = w[49]*x7 + w[53]*x9;
     const double x11 = w[45]*x10 + w[54] + y[3];
-    const double x12 = y[5]*cos(y[1]);
+    const double x12 = y[5]*HC_COS(y[1]);
     const double x13 = w[26]*x12 + y[4] - y[6];
     const double x14 = w[5]*x12 + y[4] - y[7];
     const double x15 = w[40]*x9 + y[6];
@@ -450,7 +450,7 @@ static inline void model_singular(double t, const double *restrict y, const doub
     const unsigned mode = HC_PHYSICAL;
     unsigned unused = 0u, *mismatch = &unused;
     (void)mode; (void)mismatch;
-    const double x0 = cos(y[1]);
+    const double x0 = HC_COS(y[1]);
     b[0] = 0.0;
     b[1] = 0.0;
     b[2] = 0.0;

@@ -64,11 +64,11 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
     const double x4 = -x3;
     const double x5 = (w[17] + x2 + x4)*pow(fabs(w[15] - x2 + x3), w[16]);
     const double x6 = w[22]*t;
-    const double x7 = sin(x6);
+    const double x7 = HC_SIN(x6);
     dy[0] = y[2];
     dy[1] = y[3];
     dy[2] = w[12]*(w[13] + w[14]*x5 - x1);
-    dy[3] = w[18]*(w[23]*(w[27] + w[28]*x7 + x3)*pow(fabs(w[24] + w[25]*x7 + x4), w[26]) + w[29]*x5 + w[19] + w[20]*(w[21]*cos(x6) + y[3]) + x1);
+    dy[3] = w[18]*(w[23]*(w[27] + w[28]*x7 + x3)*pow(fabs(w[24] + w[25]*x7 + x4), w[26]) + w[29]*x5 + w[19] + w[20]*(w[21]*HC_COS(x6) + y[3]) + x1);
 }
 
 /* Jacobian jac[i*N + j] = d f_i / d y_j (row-major, zeros written). */
@@ -91,7 +91,7 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     jac[10] = w[32]*x2;
     jac[11] = w[12]*x2;
     jac[12] = w[33]*x1;
-    jac[13] = w[18]*(w[34]*x1 + w[35]*pow(fabs(w[24] + w[25]*sin(w[22]*t) - x0), w[26]));
+    jac[13] = w[18]*(w[34]*x1 + w[35]*pow(fabs(w[24] + w[25]*HC_SIN(w[22]*t) - x0), w[26]));
     jac[14] = w[18]*x2;
     jac[15] = w[18]*(w[20] - x2);
 }
@@ -109,14 +109,14 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x6 = -x4;
     const double x7 = x5*(w[17] + x3 + x6);
     const double x8 = w[22]*t;
-    const double x9 = sin(x8);
+    const double x9 = HC_SIN(x8);
     const double x10 = pow(fabs(w[24] + w[25]*x9 + x6), w[26]);
     const double x11 = w[32]*x1;
     const double x12 = w[18]*(w[20] - x1);
     dy[0] = y[2];
     dy[1] = y[3];
     dy[2] = w[12]*(w[13] + w[14]*x7 - x2);
-    dy[3] = w[18]*(w[23]*x10*(w[27] + w[28]*x9 + x4) + w[29]*x7 + w[19] + w[20]*(w[21]*cos(x8) + y[3]) + x2);
+    dy[3] = w[18]*(w[23]*x10*(w[27] + w[28]*x9 + x4) + w[29]*x7 + w[19] + w[20]*(w[21]*HC_COS(x8) + y[3]) + x2);
     *trace = x11 + x12;
     const double J2_0 = w[30]*x5;
     const double J2_1 = w[31]*x5;
@@ -140,7 +140,7 @@ static inline void model_switches(double t, const double *restrict y, const doub
     (void)t; (void)y; (void)w; (void)g;
     g[0] = y[2] - y[3];
     g[1] = w[36] + y[0] - y[1];
-    g[2] = w[37] + w[38]*sin(w[22]*t) + y[1];
+    g[2] = w[37] + w[38]*HC_SIN(w[22]*t) + y[1];
 }
 
 /* Gradients of the switching functions: grad[i*N + j] = d g_i / d y_j, dgdt[i] = d g_i / d t. */
@@ -161,7 +161,7 @@ static inline void model_switch_gradients(double t, const double *restrict y, co
     grad[11] = 0.0;
     dgdt[0] = 0.0;
     dgdt[1] = 0.0;
-    dgdt[2] = w[21]*cos(w[22]*t);
+    dgdt[2] = w[21]*HC_COS(w[22]*t);
 }
 
 /* Element outputs (the manifest's `outputs`), with the damper branches decided by the signs. */
@@ -175,9 +175,9 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     const double x1 = 100.0*y[1];
     const double x2 = -x1;
     const double x3 = w[22]*t;
-    const double x4 = sin(x3);
+    const double x4 = HC_SIN(x3);
     const double x5 = y[2] - y[3];
-    const double x6 = w[21]*cos(x3) + y[3];
+    const double x6 = w[21]*HC_COS(x3) + y[3];
     out[0] = w[36] + y[0] - y[1];
     out[1] = w[29]*(w[17] + x0 + x2)*pow(fabs(w[15] - x0 + x1), w[16]);
     out[2] = w[37] + w[38]*x4 + y[1];

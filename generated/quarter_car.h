@@ -33,6 +33,14 @@ static inline int hc_branch(unsigned mode, unsigned *mismatch, int i, double g)
 #endif
 #define HC_BRANCH(i, g) hc_branch(mode, mismatch, (i), (g))
 
+/* sin and cos of the per-step functions. The simulation core defines HC_SIN and HC_COS as
+ * its inline kernels (analysis/engine/csrc/hc_trig.h) before it includes this model; any
+ * other translation unit (an FMU's) gets the C library's. */
+#ifndef HC_SIN
+#define HC_SIN sin
+#define HC_COS cos
+#endif
+
 /* State y[i]:
  *    0  x_s [m]
  *    1  x_u [m]

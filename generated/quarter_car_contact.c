@@ -79,8 +79,8 @@ static inline void model_rhs(double t, const double *restrict y, const double *r
     const double x9 = w[18] + x8 + y[0];
     const double x10 = (HC_BRANCH(4, x9) ? w[14]*(x9*x9) : 0.0);
     const double x11 = w[28]*t;
-    const double x12 = sin(x11);
-    const double x13 = w[29]*(w[30]*cos(x11) + y[3]) + w[31]*(w[35] + w[36]*x12 + x5)*pow(fabs(w[32] + w[33]*x12 + x6), w[34]);
+    const double x12 = HC_SIN(x11);
+    const double x13 = w[29]*(w[30]*HC_COS(x11) + y[3]) + w[31]*(w[35] + w[36]*x12 + x5)*pow(fabs(w[32] + w[33]*x12 + x6), w[34]);
     dy[0] = y[2];
     dy[1] = y[3];
     dy[2] = w[16]*(w[17] + w[19]*x7 - x1 - x10 + x3);
@@ -112,9 +112,9 @@ static inline void model_jac(double t, const double *restrict y, const double *r
     const double x18 = w[45]*x11;
     const double x19 = w[14]*x8;
     const double x20 = w[28]*t;
-    const double x21 = sin(x20);
+    const double x21 = HC_SIN(x20);
     const double x22 = pow(fabs(w[32] + w[33]*x21 - x0), w[34]);
-    const double x23 = (HC_BRANCH(2, w[29]*(w[30]*cos(x20) + y[3]) + w[31]*x22*(w[35] + w[36]*x21 + x0)) ? 1.0 : 0.0)*(HC_BRANCH(1, w[9]*x21 + w[27] + x7) ? 1.0 : 0.0);
+    const double x23 = (HC_BRANCH(2, w[29]*(w[30]*HC_COS(x20) + y[3]) + w[31]*x22*(w[35] + w[36]*x21 + x0)) ? 1.0 : 0.0)*(HC_BRANCH(1, w[9]*x21 + w[27] + x7) ? 1.0 : 0.0);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -151,10 +151,10 @@ static inline void model_rhs_jmul(double t, const double *restrict y, const doub
     const double x11 = w[18] + x10 + y[0];
     const double x12 = (HC_BRANCH(4, x11) ? w[14]*(x11*x11) : 0.0);
     const double x13 = w[28]*t;
-    const double x14 = sin(x13);
+    const double x14 = HC_SIN(x13);
     const double x15 = w[9]*x14 + w[27] + x10;
     const double x16 = pow(fabs(w[32] + w[33]*x14 + x8), w[34]);
-    const double x17 = w[29]*(w[30]*cos(x13) + y[3]) + w[31]*x16*(w[35] + w[36]*x14 + x6);
+    const double x17 = w[29]*(w[30]*HC_COS(x13) + y[3]) + w[31]*x16*(w[35] + w[36]*x14 + x6);
     const double x18 = w[44]*x1;
     const double x19 = (HC_BRANCH(1, x15) ? 1.0 : 0.0)*(HC_BRANCH(2, x17) ? 1.0 : 0.0);
     const double x20 = w[24]*(w[29]*x19 - x1);
@@ -201,12 +201,12 @@ static inline void model_switches(double t, const double *restrict y, const doub
     (void)t; (void)y; (void)w; (void)g;
     const double x0 = -y[1];
     const double x1 = w[28]*t;
-    const double x2 = sin(x1);
+    const double x2 = HC_SIN(x1);
     const double x3 = 100.0*y[1];
     const double x4 = x0 + y[0];
     g[0] = y[2] - y[3];
     g[1] = w[9]*x2 + w[27] + x0;
-    g[2] = w[29]*(w[30]*cos(x1) + y[3]) + w[31]*(w[35] + w[36]*x2 + x3)*pow(fabs(w[32] + w[33]*x2 - x3), w[34]);
+    g[2] = w[29]*(w[30]*HC_COS(x1) + y[3]) + w[31]*(w[35] + w[36]*x2 + x3)*pow(fabs(w[32] + w[33]*x2 - x3), w[34]);
     g[3] = w[23] - y[0] + y[1];
     g[4] = w[18] + x4;
     g[5] = w[47] + x4;
@@ -217,9 +217,9 @@ static inline void model_switch_gradients(double t, const double *restrict y, co
 {
     (void)t; (void)y; (void)w; (void)grad; (void)dgdt;
     const double x0 = w[28]*t;
-    const double x1 = sin(x0);
+    const double x1 = HC_SIN(x0);
     const double x2 = pow(fabs(w[32] + w[33]*x1 - 100.0*y[1]), w[34]);
-    const double x3 = cos(x0);
+    const double x3 = HC_COS(x0);
     grad[0] = 0.0;
     grad[1] = 0.0;
     grad[2] = 1.0;
@@ -266,9 +266,9 @@ static void model_outputs(double t, const double *restrict y, const double *rest
     const double x4 = -x3;
     const double x5 = y[2] - y[3];
     const double x6 = w[28]*t;
-    const double x7 = sin(x6);
+    const double x7 = HC_SIN(x6);
     const double x8 = w[9]*x7 + w[27] + x0;
-    const double x9 = w[29]*(w[30]*cos(x6) + y[3]) + w[31]*(w[35] + w[36]*x7 + x3)*pow(fabs(w[32] + w[33]*x7 + x4), w[34]);
+    const double x9 = w[29]*(w[30]*HC_COS(x6) + y[3]) + w[31]*(w[35] + w[36]*x7 + x3)*pow(fabs(w[32] + w[33]*x7 + x4), w[34]);
     const double x10 = w[23] - y[0] + y[1];
     const double x11 = w[18] + x1;
     out[0] = w[47] + x1;

@@ -1,7 +1,9 @@
 /* Benchmark yardstick only: the half-car right-hand side written by hand (cm reading of eq. (1),
  * Table 1 exponents), as tight as we know how, to measure how close the generated code comes.
  * Not used by any study. Parameters arrive as the flat array p in the documented order
- * (m_b J m_f m_r l_f l_r k_f2 k_r2 k_f1 k_r1 n_f2 n_r2 n_f1 n_r1 c_f2u c_f2d c_r2u c_r2d c_f1 c_r1 A f alpha g). */
+ * (m_b J m_f m_r l_f l_r k_f2 k_r2 k_f1 k_r1 n_f2 n_r2 n_f1 n_r1 c_f2u c_f2d c_r2u c_r2d c_f1 c_r1 A f alpha g).
+ * Its per-step sin and cos are the generated code's (HC_SIN, HC_COS: the core's inline kernels
+ * in the benchmark's translation unit), so the two differ only in how the rest is written. */
 #include <math.h>
 
 typedef struct {
@@ -31,8 +33,8 @@ void hand_prepare(const double *p, hand_consts *c)
 
 void hand_rhs(double t, const double *y, const hand_consts *c, double *dy)
 {
-    const double s = sin(y[1]), co = cos(y[1]);
-    const double sw = sin(c->w * t), cw = cos(c->w * t);
+    const double s = HC_SIN(y[1]), co = HC_COS(y[1]);
+    const double sw = HC_SIN(c->w * t), cw = HC_COS(c->w * t);
     const double road_f = c->A * sw, road_r = c->A * (sw * c->cos_a + cw * c->sin_a);
     const double vroad_f = c->A * c->w * cw, vroad_r = c->A * c->w * (cw * c->cos_a - sw * c->sin_a);
     /* deformations in cm */

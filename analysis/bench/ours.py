@@ -19,7 +19,7 @@ from ..engine.build import BASE_COMPILE_ARGS, build
 from ..engine.integrate import levers, run_segment
 from ..engine.lyapunov import lyapunov_spectrum
 from ..engine.model import Model, load_model
-from ..engine.native import cdef, core_sources
+from ..engine.native import cdef, core_sources, main_source
 from ..engine.solver import Solver
 from .work import LONG_PERIODS, T_ERROR, measure, result_row
 
@@ -128,7 +128,7 @@ def bench_rhs_cost(model: Model, n_calls: int = 2_000_000) -> pd.DataFrame:
         ``max(|hand-written|, 1)`` per component.
     """
     files = {**model.sources, **core_sources(), "bench_handwritten.c": HANDWRITTEN.read_text()}
-    main = f'#include "{model.name}.c"\n#include "integrate.c"\n#include "bench_handwritten.c"\n'
+    main = main_source(model.name) + '#include "bench_handwritten.c"\n'
     extra = "double bench_generated(long n, const double *w);\ndouble bench_handwritten(long n, const double *p);\n"
     extra += "void compare_rhs(double t, const double *y, const double *w, const double *p, double *generated, double *hand);\n"
     mod = build("bench_rhs", files, main, cdef() + "\n" + extra)
@@ -175,7 +175,7 @@ def bench_levers(
     """Each speed lever off in turn: 400 s run at the default tolerance, and the error at ``t_error``.
 
     The levers: switching surfaces located (events), exponents frozen into the code,
-    ``-march=native``, the road's sin/cos shared between the wheels (phase-shift expansion), and
+    ``-march=native``, the core's inline sin and cos, the road's sin/cos shared between the wheels (phase-shift expansion), and
     the integrator's own (:data:`INTEGRATOR_LEVERS`).
 
     Parameters
@@ -230,18 +230,20 @@ def _rebuilt_variants(model: Model) -> list[tuple[str, Model]]:
     from derivation.codegen import generate
     from derivation.models import builtin_spec
 
+    files = {**model.sources, **core_sources()}
     portable = Model(model.name, model.entry, model.sources, "portable build")
     portable.__dict__["native"] = build(
-        f"hc_{model.name}_portable",
-        {**model.sources, **core_sources()},
-        f'#include "{model.name}.c"\n#include "integrate.c"\n',
-        cdef(),
-        flags=BASE_COMPILE_ARGS,
+        f"hc_{model.name}_portable", files, main_source(model.name), cdef(), flags=BASE_COMPILE_ARGS
+    )
+    libm_trig = Model(model.name, model.entry, model.sources, "the C library's sin and cos")
+    libm_trig.__dict__["native"] = build(
+        f"hc_{model.name}_libm_trig", files, f'#include "{model.name}.c"\n#include "integrate.c"\n', cdef()
     )
     g = generate(builtin_spec(model.name), phase_shifts=False)
     return [
         ("exponents not frozen (pow at run time)", load_model(model.name, unfreeze=True)),
         ("no -march=native", portable),
+        ("the C library's sin and cos, not the core's inline kernels (hc_trig.h)", libm_trig),
         (
             "road sin/cos not shared (two sincos per RHS)",
             Model(model.name, g.manifest, g.files, "no phase-shift expansion"),

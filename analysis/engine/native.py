@@ -1,8 +1,10 @@
 """Assemble one model's extension module: generated model + simulation core.
 
-The translation unit is ``#include "<model>.c"`` followed by
+The translation unit is ``#include "hc_trig.h"``, ``#include "<model>.c"`` and
 ``#include "integrate.c"``: the core's stage loops call the model's static
-functions directly, so the compiler inlines them. The cffi declarations are
+functions directly, so the compiler inlines them, and the model's ``sin`` and
+``cos`` (the macros ``HC_SIN``, ``HC_COS`` of the generated header) are the
+core's inline kernels of ``hc_trig.h`` rather than the C library's calls. The cffi declarations are
 ``csrc/integrate.h`` itself (minus its preprocessor lines), so the Python side
 can never disagree with the C side about a signature: cffi's API mode checks
 them at compile time.
@@ -16,7 +18,7 @@ from pathlib import Path
 from .build import COMPILE_ARGS, BuiltModule, build, module_key
 
 CSRC = Path(__file__).resolve().parent / "csrc"
-CORE_FILES = ("integrate.h", "integrate.c", "dop853_tableau.h", "tsit5_tableau.h")
+CORE_FILES = ("integrate.h", "integrate.c", "hc_trig.h", "dop853_tableau.h", "tsit5_tableau.h")
 
 
 @cache
@@ -30,6 +32,22 @@ def cdef() -> str:
     """The cffi declarations: ``integrate.h`` without its preprocessor lines."""
     lines = (CSRC / "integrate.h").read_text().splitlines()
     return "\n".join(line for line in lines if not line.lstrip().startswith("#"))
+
+
+def main_source(name: str) -> str:
+    """The translation unit of model ``name``'s extension: the core's trigonometry, the model, the core.
+
+    Parameters
+    ----------
+    name : str
+        The model's name (its C file is ``<name>.c``).
+
+    Returns
+    -------
+    str
+        The ``#include`` lines, in order.
+    """
+    return f'#include "hc_trig.h"\n#include "{name}.c"\n#include "integrate.c"\n'
 
 
 def extension_inputs(name: str, model_sources: dict[str, str]) -> tuple[dict[str, str], str, str]:
@@ -52,7 +70,7 @@ def extension_inputs(name: str, model_sources: dict[str, str]) -> tuple[dict[str
         The cffi declarations.
     """
     files = {**model_sources, **core_sources()}
-    main = f'#include "{name}.c"\n#include "integrate.c"\n'
+    main = main_source(name)
     return files, main, cdef()
 
 
