@@ -205,7 +205,7 @@ def continuation_figure(
             ok = sweep[(sweep["status"] == "ok") & (sweep["coordinate"] == coord)]
             for name, color in (("up", "0.45"), ("down", "0.75")):
                 g = ok[ok["sweep"] == name]
-                ax.plot(g[param], g["max_abs"], ".", ms=2.5, color=color, label=f"sweep {name} (Fig. 3)", zorder=1)
+                ax.plot(g[param], g["max_abs"], ".", ms=2.5, color=color, label=f"sweep {name}", zorder=1)
         for name in dict.fromkeys(table["branch"]):
             pts = table[(table["branch"] == name) & (table["bifurcation"] == "")]
             color = colors[branch_family(name)]
