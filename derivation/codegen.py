@@ -81,9 +81,9 @@ static inline int hc_branch(unsigned mode, unsigned *mismatch, int i, double g)
 #define HC_BRANCH(i, g) hc_branch(mode, mismatch, (i), (g))"""
 
 TRIG_MACROS = """\
-/* sin and cos of the per-step functions. The simulation core defines HC_SIN and HC_COS as
- * its inline kernels (analysis/engine/csrc/hc_trig.h) before it includes this model; any
- * other translation unit (an FMU's) gets the C library's. */
+/* sin and cos of the per-step functions. The simulation core's extension and an exported FMU
+ * define HC_SIN and HC_COS as the core's inline kernels (analysis/engine/csrc/hc_trig.h)
+ * before they include this model; the model compiled on its own gets the C library's. */
 #ifndef HC_SIN
 #define HC_SIN sin
 #define HC_COS cos

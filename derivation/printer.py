@@ -7,7 +7,7 @@ each leaves the value unchanged:
    ``D |D|^(n-1)``, so the force and its derivative share one power.
 2. :func:`expand_phase_shifts`: ``sin(w t + a)`` becomes
    ``sin(w t) cos(a) + cos(w t) sin(a)``, so both road inputs share one
-   ``sin(w t)``/``cos(w t)`` pair (the compiler merges it into one ``sincos``).
+   ``sin(w t)``/``cos(w t)`` pair (one reduction and one pair of kernels, see ``hc_trig.h``).
 3. :class:`ParameterHoister`: every maximal subexpression that depends on the
    parameters only (``k_f2/100/m_b``, ``2 pi f``, the static deflections...) is
    computed once per parameter set by ``model_prepare`` into the work array
@@ -61,9 +61,10 @@ class ModelCPrinter(C99CodePrinter):
         The C name of each symbol (``p[3]``, ``y[0]``, ...).
     trig_macros : bool
         Print ``sin`` and ``cos`` as the macros ``HC_SIN`` and ``HC_COS`` (the per-step
-        functions: the simulation core defines them as its inline kernels, any other
-        translation unit gets the C library's through the generated header), or as the C
-        library's ``sin`` and ``cos`` (the once-per-parameter-set functions).
+        functions: the simulation core's extension and an FMU define them as the core's
+        inline kernels, the model compiled on its own gets the C library's through the
+        generated header), or as the C library's ``sin`` and ``cos`` (the
+        once-per-parameter-set functions).
     """
 
     def __init__(self, names: dict[sp.Symbol, str], *, trig_macros: bool = False):

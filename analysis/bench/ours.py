@@ -245,7 +245,7 @@ def _rebuilt_variants(model: Model) -> list[tuple[str, Model]]:
         ("no -march=native", portable),
         ("the C library's sin and cos, not the core's inline kernels (hc_trig.h)", libm_trig),
         (
-            "road sin/cos not shared (two sincos per RHS)",
+            "road sin/cos not shared (two sin/cos pairs of the forcing per RHS)",
             Model(model.name, g.manifest, g.files, "no phase-shift expansion"),
         ),
     ]

@@ -42,12 +42,15 @@ import cffi
 LOG = logging.getLogger("analysis.build")
 
 #: Flags for every build. -fno-math-errno lets sqrt inline; no -ffast-math:
-#: the integrators rely on IEEE semantics (isfinite, exact rounding order).
+#: the integrators rely on IEEE semantics (isfinite, exact rounding order), and
+#: -ffp-contract=off keeps a * b + c two roundings (GCC's default under -std=c99,
+#: not clang's), which csrc/hc_trig.h's exact reduction needs and which makes a
+#: build with FMA compute what one without it does.
 #: On x86-64, -march=native makes the integration about 1.15x faster (measured
 #: in the benchmark); the cache key then includes the CPU's feature flags, so a
 #: home directory shared by different machines never loads a foreign build.
 #: HALFCAR_PORTABLE=1 leaves it out.
-BASE_COMPILE_ARGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-fPIC")
+BASE_COMPILE_ARGS: tuple[str, ...] = ("-O3", "-std=c99", "-fno-math-errno", "-ffp-contract=off", "-fPIC")
 
 
 def default_compile_args() -> tuple[str, ...]:

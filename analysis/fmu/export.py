@@ -8,8 +8,9 @@ The archive::
     sources/fmu_model.h           this model's tables (start values, ranges, names, GUID),
                                   written here; includes the generated model source
     sources/<model>.c, <model>.h  the generated model (Model.sources)
-    sources/integrate.c, integrate.h, dop853_tableau.h, tsit5_tableau.h
+    sources/integrate.c, integrate.h, dop853_tableau.h, tsit5_tableau.h, hc_trig.h
                                   the engine's simulation core (fmi2DoStep calls hc_integrate)
+                                  and its sin and cos (the model's HC_SIN, HC_COS)
     binaries/<platform>/<modelIdentifier>.<so|dylib>
 
 The binary is compiled from the staged ``sources/`` themselves (so the sources are known to
@@ -123,6 +124,7 @@ def config_header(model: Model, *, guid: str, event_indicators: bool) -> str:
     lines = [
         f"/* fmu_model.h: the tables of the FMU of model {model.name!r}, written by `halfcar export-fmu`. */\n",
         "#ifndef FMU_MODEL_H\n#define FMU_MODEL_H\n",
+        '#include "hc_trig.h"\n',  # the engine's sin and cos: the FMU computes what the engine computes
         f'#include "{model.entry["source"]}"\n',
         f"#define FMU_MODEL_IDENTIFIER {_c_string(model_identifier(model))}\n",
         f"#define FMU_GUID {_c_string(guid)}\n",

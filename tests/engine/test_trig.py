@@ -48,16 +48,38 @@ def ulp_errors(values, x, fn):
     return np.array(errors)
 
 
+def nearest_to_multiples_of_half_pi(count):
+    """The ``count`` doubles below LIMIT nearest (relative to their size) to a multiple k pi/2.
+
+    There the reduction cancels all but the last bits of x, and every bit of pi/2 it uses counts.
+    Each is found exactly: k pi/2 scaled by 2^200 is an integer, and int / int rounds correctly.
+    """
+    scale = 200
+    with mp.workdps(80):
+        half_pi = int(mp.floor(mp.pi / 2 * mp.mpf(2) ** scale))
+    found = []
+    for k in range(1, int(LIMIT / (math.pi / 2))):
+        v = k * half_pi
+        d = v / (1 << scale)
+        n, m = d.as_integer_ratio()  # m is a power of two, far below 2^scale here
+        found.append((abs(n * ((1 << scale) // m) - v) / v, d))
+    return np.array([d for _, d in sorted(found)[:count]])
+
+
 def arguments(rng):
     """Where a reduction or a kernel goes wrong first: small, moderate, large, and near k pi/2."""
     near = rng.integers(1, 600_000, 1500) * (math.pi / 2) + rng.uniform(-1e-9, 1e-9, 1500)
+    hardest = nearest_to_multiples_of_half_pi(1000)
     return np.concatenate(
         [
             rng.uniform(-math.pi / 4, math.pi / 4, 1500),
             rng.uniform(-10, 10, 1500),
-            rng.uniform(-LIMIT, LIMIT, 1500),
+            rng.uniform(-LIMIT, LIMIT, 20000),
             near,
-            [0.0, -0.0, 5e-324, 1e-300, math.pi / 4, -math.pi / 4, math.pi / 2, math.pi, LIMIT * 0.999999],
+            hardest,
+            -hardest,
+            [5e-324, 1e-300, 1e-9, math.pi / 4, np.nextafter(math.pi / 4, 1), -math.pi / 4, math.pi / 2, math.pi],
+            [LIMIT * 0.999999, np.nextafter(LIMIT, 0)],
         ]
     )
 
@@ -69,12 +91,17 @@ def test_within_one_ulp_of_mpmath(kernels):
     assert ulp_errors(c, x, mp.cos).max() < 1.0
 
 
+def test_sin_keeps_the_sign_of_zero(kernels):
+    s, c = kernels(np.array([-0.0, 0.0]))
+    assert [math.copysign(1.0, v) for v in s] == [-1.0, 1.0] and list(c) == [1.0, 1.0]
+
+
 def test_beyond_the_limit_and_non_finite_it_is_the_c_library(kernels):
-    x = np.array([LIMIT, -LIMIT, 3e7, 1e300, np.inf, -np.inf, np.nan])
+    x = np.array([LIMIT, -LIMIT, 3e7, 1e300])
     s, c = kernels(x)
-    with np.errstate(invalid="ignore"):
-        np.testing.assert_array_equal(s, np.sin(x))
-        np.testing.assert_array_equal(c, np.cos(x))
+    assert list(s) == [math.sin(v) for v in x] and list(c) == [math.cos(v) for v in x]
+    s, c = kernels(np.array([np.inf, -np.inf, np.nan]))
+    assert np.isnan(s).all() and np.isnan(c).all()
 
 
 def constant(name):
@@ -96,11 +123,11 @@ def significant_bits(v):
     return bits
 
 
-def test_reduction_constants_are_pi_over_two_in_33_33_53_bits():
-    p1, p2, p3 = constant("HC_PIO2_1"), constant("HC_PIO2_2"), constant("HC_PIO2_3")
-    assert significant_bits(p1) <= 33 and significant_bits(p2) <= 33
-    with mp.workdps(60):
-        assert abs(mp.mpf(p1) + mp.mpf(p2) + mp.mpf(p3) - mp.pi / 2) < mp.mpf(2) ** -120
+def test_reduction_constants_are_pi_over_two_in_33_33_33_53_bits():
+    p1, p2, p3, p4 = (constant(f"HC_PIO2_{i}") for i in (1, 2, 3, 4))
+    assert all(significant_bits(v) <= 33 for v in (p1, p2, p3))
+    with mp.workdps(80):
+        assert abs(sum(mp.mpf(v) for v in (p1, p2, p3, p4)) - mp.pi / 2) < mp.mpf(2) ** -150
         assert constant("HC_TWO_OVER_PI") == float(2 / mp.pi)
     # k P1 and k P2 exact for every quadrant count below the limit
     assert LIMIT / (math.pi / 2) < 2**20

@@ -2,29 +2,33 @@
  *
  * The generated model source calls HC_SIN and HC_COS in its per-step functions (the
  * right-hand side, the Jacobian, the switching functions, the outputs) and falls back to
- * the C library's sin and cos when the including translation unit defines neither, as an
- * FMU's does. The simulation core's translation unit includes this header first: there
+ * the C library's sin and cos when the including translation unit defines neither (the
+ * generated model compiled on its own). The simulation core's extension and an exported
+ * FMU include this header before the model: there
  * they are the inline functions below, which the compiler shares between the sin and the
  * cos of one argument and interleaves with the rest of the right-hand side. The C
- * library's sincos is an out-of-line call that took a quarter of the half-car's
- * integration time (the benchmark's RHS-cost row measures both).
+ * library's sincos is an out-of-line call (23 % of perf's samples of the half-car's 400 s
+ * run before these kernels; the benchmark's levers table times the run with each).
  *
- * Accuracy: within 2 ulp of the true value for |x| < HC_TRIG_LIMIT (tested against
- * mpmath in tests/engine/test_trig.py, which also recomputes every constant here); the C
- * library's sin and cos beyond it and for non-finite x.
+ * Accuracy: under 1 ulp of the true value for |x| < HC_TRIG_LIMIT (tested against mpmath
+ * in tests/engine/test_trig.py, on random arguments and on the doubles nearest to k pi/2,
+ * where the reduction cancels most; that file also recomputes every constant here); the C
+ * library's sin and cos beyond it and for non-finite x. sin(-0) = -0.
  *
  *  - Reduction: x = k pi/2 + r, |r| <= pi/4 (Cody and Waite): k = x 2/pi rounded to the
- *    nearest integer, r = ((x - k P1) - k P2) - k P3 with P1 + P2 + P3 = pi/2 to 119 bits.
- *    P1 and P2 carry 33 significant bits each, so k P1 and k P2 are exact for |k| <= 2^20,
- *    which |x| < HC_TRIG_LIMIT guarantees; x - k P1 is exact (Sterbenz).
+ *    nearest integer, r = (((x - k P1) - k P2) - k P3) - k P4 with P1 + P2 + P3 + P4 = pi/2
+ *    to 152 bits. P1, P2 and P3 carry 33 significant bits each, so k P1, k P2 and k P3 are
+ *    exact for |k| <= 2^20, which |x| < HC_TRIG_LIMIT guarantees; x - k P1 is exact
+ *    (Sterbenz), and the rounding errors of the other subtractions go into a low part r_lo.
  *  - Kernels on |r| <= pi/4, z = r^2:  sin r = r + r z S(z),  cos r = 1 - z/2 + z^2 C(z),
  *    S and C the degree-5 Chebyshev interpolants (mpmath.chebyfit, 6 coefficients, 50
  *    digits) of (sin(sqrt z)/sqrt z - 1)/z and (cos(sqrt z) - 1 + z/2)/z^2 on [0, (pi/4)^2]:
  *    truncation errors 1.3e-17 relative (sin) and 4.9e-19 absolute (cos), evaluated by
  *    Estrin's scheme (a short dependency chain).
  *  - Quadrant k mod 4: sin x = (s, c, -s, -c), cos x = (c, -s, -c, s).
- * The translation unit is compiled without contraction (-std=c99 implies -ffp-contract=off)
- * and without -ffast-math, so the reduction's exact steps stay exact.
+ * The translation unit is compiled with -ffp-contract=off and without -ffast-math (see
+ * analysis/engine/build.py), so the reduction's exact steps stay exact and the results do
+ * not depend on whether the CPU has FMA.
  */
 #ifndef HC_TRIG_H
 #define HC_TRIG_H
@@ -38,7 +42,8 @@
 static const double HC_TWO_OVER_PI = 0x1.45f306dc9c883p-1;
 static const double HC_PIO2_1 = 0x1.921fb54400000p+0;  /* pi/2, its first 33 bits */
 static const double HC_PIO2_2 = 0x1.0b4611a600000p-34; /* the next 33 */
-static const double HC_PIO2_3 = 0x1.3198a2e037073p-69; /* the next 53 */
+static const double HC_PIO2_3 = 0x1.3198a2e000000p-69; /* the next 33 */
+static const double HC_PIO2_4 = 0x1.b839a252049c1p-104; /* the next 53 */
 /* pi/4 rounded down: |x| <= HC_PI_4 needs no reduction */
 static const double HC_PI_4 = 0x1.921fb54442d18p-1;
 /* 1.5 * 2^52: adding and subtracting it rounds |v| < 2^51 to the nearest integer */
@@ -61,7 +66,8 @@ static inline double hc_trig_poly(const double *c, double z, double z2)
 }
 
 /* x - k pi/2 = *r + *r_lo with |*r| <= pi/4 (about) and |*r_lo| <= ulp(*r), k mod 4 in *quadrant;
- * for |x| < HC_TRIG_LIMIT. *r_lo collects the rounding errors of the two inexact subtractions. */
+ * for |x| < HC_TRIG_LIMIT. a and the products b, c are exact; *r_lo collects the rounding errors
+ * of the two subtractions after the first (each exact by Fast2Sum) and the tail k P4. */
 static inline void hc_trig_reduce(double x, double *r, double *r_lo, unsigned *quadrant)
 {
     const double k = (x * HC_TWO_OVER_PI + HC_ROUNDER) - HC_ROUNDER;
@@ -69,7 +75,7 @@ static inline void hc_trig_reduce(double x, double *r, double *r_lo, unsigned *q
     const double a = x - k * HC_PIO2_1, b = k * HC_PIO2_2, c = k * HC_PIO2_3;
     const double ab = a - b, abc = ab - c;
     *r = abc;
-    *r_lo = ((a - ab) - b) + ((ab - abc) - c);
+    *r_lo = (((a - ab) - b) + ((ab - abc) - c)) - k * HC_PIO2_4;
 }
 
 /* sin(r + r_lo) for |r| <= pi/4, |r_lo| <= ulp(r) */
@@ -104,6 +110,7 @@ static inline void hc_sincos_reduced(double x, double *s, double *c)
 static inline double hc_sin(double x)
 {
     if (!(fabs(x) < HC_TRIG_LIMIT)) return sin(x);
+    if (fabs(x) < 0x1p-27) return x; /* sin x = x to rounding; keeps the sign of -0 */
     double s, c;
     hc_sincos_reduced(x, &s, &c);
     return s;
