@@ -488,7 +488,7 @@ def test_generated_c_edited_between_an_interrupted_run_and_its_resume(duffing, t
         part.unlink()  # what an interrupted run leaves: the first three points
     store = PartStore(store.directory)
     assert store.keys() == ["000000", "000001", "000002"]
-    changed = edited(duffing, "w[4]*cos(t*w[5])", "1.01*w[4]*cos(t*w[5])")  # forcing 1 % stronger
+    changed = edited(duffing, "w[4]*HC_COS(t*w[5])", "1.01*w[4]*HC_COS(t*w[5])")  # forcing 1 % stronger
     assert changed.code_hash != duffing.code_hash and changed.manifest_hash == duffing.manifest_hash
     assert changed.stale and not duffing.stale
     resumed = run(sweep(changed), workdir=tmp_path / "work", executor=cf.ThreadPoolExecutor(2), progress=False)

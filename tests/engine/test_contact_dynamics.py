@@ -127,17 +127,29 @@ DROP = {"halfcar_contact": [0.3, 0.02, 0.3, 0.3, 0, 0, 0, 0], "quarter_car_conta
 
 @pytest.mark.parametrize("name", list(UNDAMPED))
 def test_energy_is_conserved_across_lift_offs_and_landings(name):
-    """No damping, no road motion, dropped from 30 cm: E(t) = E(0) to the integrator's tolerance."""
+    """No damping, no road motion, dropped from 30 cm: E(t) = E(0) to the integrator's tolerance.
+
+    The motion is chaotic, so the run's sequence of lift-offs, landings and stop impacts, and its
+    energy error, change with the last bit of the arithmetic. Over starts displaced by 1e-13 the
+    largest error was 2e-8 of the drop's energy at rtol 1e-11 (and up to 4e-6 at rtol 1e-10,
+    from single under-resolved impacts), hence rtol 1e-11 and a bound of 1e4 rtol. It is read at
+    the samples where no travel stop is engaged: inside a stop the energy moves by the stop's
+    force (up to 5e4 N) times the dense output's interpolation error, which rtol does not bound.
+    """
     model = load_model(name)
     p = model.params(A=0.0, **UNDAMPED[name])
-    rtol = 1e-10
-    trajectory = simulate(model, p, 20.0, y0=DROP[name], sample_dt=1e-3, solver=Solver(rtol=rtol, atol=1e-12))
+    rtol = 1e-11
+    trajectory = simulate(model, p, 20.0, y0=DROP[name], sample_dt=1e-3, solver=Solver(rtol=rtol, atol=rtol * 1e-2))
     energy, tyres = mechanical_energy(model, p, trajectory.t, trajectory.y)
     events = sum(int(np.count_nonzero(np.diff(np.sign(d)))) for d in tyres)
     assert events >= 20
+    out = dict(zip(model.output_names, model.outputs(trajectory.t, trajectory.y, p).T))
+    free = np.all([v < 0 for k, v in out.items() if k.endswith("stop.penetration")], axis=0)
+    assert free.mean() > 0.2  # the run spends time between impacts
     rest, _ = mechanical_energy(model, p, np.zeros(1), np.zeros((1, model.n_state)))
     drop = energy[0] - rest[0]  # the energy the drop put in, > 0
-    assert np.max(np.abs(energy - energy[0])) <= 1e3 * rtol * drop, np.max(np.abs(energy - energy[0])) / drop
+    error = np.max(np.abs(energy[free] - energy[0])) / drop
+    assert error <= 1e4 * rtol, error
 
 
 GENTLE = {

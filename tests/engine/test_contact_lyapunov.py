@@ -81,7 +81,14 @@ def test_exponents_sum_to_the_volume_growth_with_jumps(contact):
 @pytest.mark.slow
 def test_convergence_ladder_at_the_fig7_point(contact):
     """Event handling costs no accuracy: a periodic orbit that leaves the road converges pointwise
-    with the tolerance, and lambda_1 at the Fig. 7 point agrees with the rtol = 1e-13 reference."""
+    with the tolerance, and lambda_1 at the Fig. 7 point agrees with the rtol = 1e-13 reference.
+
+    Each rung is a different realization of the chaotic motion, so lambda_1 differs by its
+    sampling error. For this car the batch-means standard error understates that error: over the
+    361 alphas of the paper's contact sweep, two realizations (the same code with libm's and the
+    core's sin and cos) differed with a spread 1.47x what their standard errors predict. Hence
+    the bound of 3 x 1.5 combined standard errors.
+    """
     from analysis.studies.convergence import convergence_ladder
 
     ladder = convergence_ladder(
@@ -102,4 +109,4 @@ def test_convergence_ladder_at_the_fig7_point(contact):
     ref = ladder.loc[1e-13]
     for rtol in (1e-7, 1e-9, 1e-10):
         row = ladder.loc[rtol]
-        assert abs(row["lambda1"] - ref["lambda1"]) <= 3 * math.hypot(row["lambda1_stderr"], ref["lambda1_stderr"])
+        assert abs(row["lambda1"] - ref["lambda1"]) <= 4.5 * math.hypot(row["lambda1_stderr"], ref["lambda1_stderr"])
