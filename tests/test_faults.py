@@ -127,6 +127,13 @@ def without_dac_override() -> None:
             libc.prctl(24, capability, 0, 0, 0)  # PR_CAPBSET_DROP: gone after exec
 
 
+def with_default_ctrl_c() -> None:
+    """In a child about to exec: Ctrl-C's default action, even when pytest itself runs in the
+    background of a non-interactive shell (``pytest &``), whose jobs ignore SIGINT, as do the
+    programs they start."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 # -- killed processes ------------------------------------------------------------------
 
 
@@ -220,7 +227,13 @@ def test_a_killed_worker_is_a_clear_error_and_the_same_command_resumes(tmp_path)
 def test_sigterm_and_ctrl_c_keep_the_finished_points(tmp_path, sig, status):
     out = tmp_path / "out"
     argv = [*SLOW_SWEEP, "--out", str(out), "--quiet"]
-    proc = subprocess.Popen([sys.executable, "-m", "analysis", *argv], env=ENV, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analysis", *argv],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=with_default_ctrl_c,
+    )
     wait_for(lambda: stored(out) >= 2, what="two stored points")
     workers = children(proc.pid)
     proc.send_signal(sig)
