@@ -347,7 +347,7 @@ class Study:
     name : str
         The subcommand.
     help : str
-        One line: what it computes (and which figure of the paper it reproduces).
+        One line: what it computes, for any model (the paper layer says which figure a run reproduces).
     add_arguments : callable
         Adds the study's own options to its parser.
     run : callable

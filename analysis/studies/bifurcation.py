@@ -724,7 +724,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
 
 STUDY = Study(
     "bifurcation",
-    "bifurcation diagram: a coordinate at the Poincare section against a parameter, with lambda_1 (Figs. 4-6)",
+    "bifurcation diagram: a coordinate at the Poincare section against a parameter, with lambda_1",
     _arguments,
     _run,
     example="halfcar bifurcation --param alpha --start 0 --stop 360 --num 361 --degrees",

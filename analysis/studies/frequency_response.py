@@ -753,7 +753,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
 
 STUDY = Study(
     "frequency-response",
-    "frequency response: max |x| with the forcing frequency swept up and down, and its jumps (Fig. 3)",
+    "frequency response: max |x| with the forcing frequency swept up and down, and its jumps",
     _arguments,
     _run,
     example="halfcar frequency-response --start 3 --stop 5 --step 0.02 --coordinate x_b --coordinate theta",

@@ -197,7 +197,7 @@ def marker_size(n_points: int, *, dense: float = 0.6, crowd: int = 60_000, spars
     dense : float, optional
         The area when there are ``crowd`` points or more.
     crowd : int, optional
-        How many points fill the axes (60 000 for the paper's bifurcation diagrams).
+        How many points fill the axes (60 000: 240 parameter values x 250 strobe points).
     sparse : float, optional
         The largest area, for a few points.
 

@@ -1,4 +1,4 @@
-"""Poincare maps: strobe states ``y(kT)`` after a transient, each coordinate against its velocity (Fig. 8)."""
+"""Poincare maps: strobe states ``y(kT)`` after a transient, each coordinate against its velocity."""
 
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ def poincare_map_figure(
     orbit = f": a period-{period} orbit ({period} point{'s' if period > 1 else ''} to plotting resolution)"
     for ax, coord, letter in zip(axes, coordinates, letters(len(coordinates))):
         velocity = model.state_names[model.state_names.index(coord) + len(model.coordinates)]
-        # Fig. 8: 4300 points a panel; an orbit's few points are drawn as dots that can be seen
+        # 4300 points (the default --points) fill a panel at the smallest markers; an orbit's few points are dots that can be seen
         size = 12.0 if period else marker_size(len(frame), dense=0.8, crowd=4300)
         ax.scatter(frame[coord], frame[velocity], s=size, color="k", linewidths=0, rasterized=True)
         if period:
@@ -176,7 +176,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
 
 STUDY = Study(
     "poincare",
-    "Poincare maps: each coordinate against its velocity at t = kT (Fig. 8)",
+    "Poincare maps: each coordinate against its velocity at t = kT",
     _arguments,
     _run,
     example="halfcar poincare --discard 1600 --points 4300",

@@ -1,4 +1,4 @@
-"""Time histories: the motion after a transient, sampled on a uniform grid (the paper's Fig. 7)."""
+"""Time histories: the motion after a transient, sampled on a uniform grid."""
 
 from __future__ import annotations
 
@@ -185,7 +185,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
 
 STUDY = Study(
     "time-history",
-    "time histories after a transient (Fig. 7)",
+    "time histories after a transient",
     _arguments,
     _run,
     example="halfcar time-history --set f=3.6 --discard 1600 --duration 10",
