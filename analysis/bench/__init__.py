@@ -48,7 +48,7 @@ from .peers import load_peers
 from .report import markdown_summary, ratios, work_precision_figure
 from .steps import attribution_table
 from .throughput import settle_accuracy, throughput_tables
-from .work import CONTACT_T_ERROR, T_ERROR, bench_methods, frame, our_methods, reference_state
+from .work import CONTACT_T_ERROR, LEVER_REPEATS, T_ERROR, bench_methods, frame, our_methods, reference_state
 
 __all__ = ["T_ERROR", "jitcode_system", "lambdified_rhs", "reference_state", "run_bench", "sympy_rhs"]
 
@@ -185,9 +185,13 @@ def _our_core_tables(
         pc = contact.params({"f": p["f"], "alpha": p["alpha"]})
         tables["bench_levers"] = pd.concat(
             [
-                bench_levers(model, p, ref, repeats=3),
+                bench_levers(model, p, ref, repeats=LEVER_REPEATS),
                 bench_levers(
-                    contact, pc, reference_state(contact, pc, CONTACT_T_ERROR), repeats=3, t_error=CONTACT_T_ERROR
+                    contact,
+                    pc,
+                    reference_state(contact, pc, CONTACT_T_ERROR),
+                    repeats=LEVER_REPEATS,
+                    t_error=CONTACT_T_ERROR,
                 ),
             ],
             ignore_index=True,

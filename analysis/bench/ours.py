@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -188,7 +189,7 @@ def bench_levers(
         The reference state at ``t_error`` (:func:`~analysis.bench.work.reference_state`), in
         the state units (m, rad, m/s, rad/s).
     repeats
-        Timed runs per configuration (the best is kept).
+        Timed runs per configuration, taken round-robin over the configurations (the best is kept).
     t_error
         When the error is measured [s]: 10 s, or earlier for a motion whose chaos amplifies the
         integration error to the size of the state by then (the contact car's, at 1 s).
@@ -201,28 +202,45 @@ def bench_levers(
         ``rhs_evaluations`` of the 400 s run and ``slowdown_vs_default`` (wall time / that with
         all levers on).
     """
-
-    def timing(m: Model, solver: Solver) -> dict[str, float]:
-        w = m.work(p)
-        period = m.forcing_period(p)
-        y0 = np.zeros(m.n_state)
-        best = measure(lambda: run_segment(m, w, 0.0, y0, LONG_PERIODS * period, solver, period=period), repeats)
-        err = float(np.abs(run_segment(m, w, 0.0, y0, t_error, solver, period=period).y - ref).max())
-        return {"wall_s_best": min(best.seconds), "error": err, "rhs_evaluations": best.result.n_rhs}
-
-    rows = [
-        {"lever": "all on (default)", **timing(model, Solver())},
-        {"lever": "switching surfaces not located (events off)", **timing(model, Solver(events=False))},
+    configs: list[tuple[str, Model, Solver, dict[str, float]]] = [
+        ("all on (default)", model, Solver(), {}),
+        ("switching surfaces not located (events off)", model, Solver(events=False), {}),
     ]
-    rows += [{"lever": label, **timing(variant, Solver())} for label, variant in _rebuilt_variants(model)]
-    for lever, label in INTEGRATOR_LEVERS.items():
-        with levers(**{lever: 0}):
-            rows.append({"lever": label, **timing(model, Solver())})
+    configs += [(label, variant, Solver(), {}) for label, variant in _rebuilt_variants(model)]
+    configs += [(label, model, Solver(), {lever: 0}) for lever, label in INTEGRATOR_LEVERS.items()]
+    runs = [_lever_run(m, p, solver, settings) for _, m, solver, settings in configs]
+    long_run = LONG_PERIODS * model.forcing_period(p)
+    timed = [measure(partial(run, long_run), 1) for run in runs]
+    for _ in range(max(1, repeats) - 1):  # round-robin, so that a slow spell of a shared machine hits every one
+        for measured, run in zip(timed, runs):
+            measured.seconds.extend(measure(partial(run, long_run), 1).seconds)
+    rows = []
+    for (label, *_), run, measured in zip(configs, runs, timed):
+        error = float(np.abs(run(t_error).y - ref).max())
+        rows.append(
+            {
+                "lever": label,
+                "wall_s_best": min(measured.seconds),
+                "error": error,
+                "rhs_evaluations": measured.result.n_rhs,
+            }
+        )
     frame = pd.DataFrame(rows)
-    frame["slowdown_vs_default"] = frame["wall_s_best"] / rows[0]["wall_s_best"]
+    frame["slowdown_vs_default"] = frame["wall_s_best"] / frame["wall_s_best"].iloc[0]
     frame.insert(0, "model", model.name)
     frame.insert(4, "error_at_s", float(t_error))
     return frame
+
+
+def _lever_run(m: Model, p: dict[str, float], solver: Solver, settings: dict[str, float]) -> Callable[[float], Any]:
+    """A run from rest to ``t_end`` [s] with the integrator's levers changed by ``settings``."""
+    w, period, y0 = m.work(p), m.forcing_period(p), np.zeros(m.n_state)
+
+    def run(t_end: float) -> Any:
+        with levers(**settings):
+            return run_segment(m, w, 0.0, y0, t_end, solver, period=period)
+
+    return run
 
 
 def _rebuilt_variants(model: Model) -> list[tuple[str, Model]]:

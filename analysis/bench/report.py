@@ -12,7 +12,7 @@ import pandas as pd
 
 from ..studies.plotting import new_figure, save
 from .steps import WINDOW, attribution_summary
-from .work import WORK_A, WORK_B
+from .work import LEVER_REPEATS, WORK_A, WORK_B
 
 RATIO_WORKS = (WORK_A, WORK_B)
 
@@ -380,7 +380,7 @@ def _lever_lines(levers: pd.DataFrame) -> list[str]:
     """Each speed lever switched off in turn."""
     lines = [
         "",
-        "Levers (400 s run at the default tolerance, best of 3; slowdown against the same model with all on):",
+        f"Levers (400 s run at the default tolerance, best of {LEVER_REPEATS} taken round-robin; slowdown against the same model with all on):",
         "",
         "| model | configuration | wall s | slowdown | error (at t s) | RHS evaluations |",
         "|---|---|---|---|---|---|",

@@ -82,6 +82,11 @@ class Measurement:
         return max(self.seconds) - min(self.seconds)
 
 
+#: Timed 400 s runs per configuration of the levers table, taken round-robin over the
+#: configurations (on a shared machine a slow spell of seconds otherwise lands on one of them).
+LEVER_REPEATS = 5
+
+
 def measure(fn: Callable[[], Any], repeats: int, budget_s: float = math.inf) -> Measurement:
     """Time ``fn()`` ``repeats`` times, or fewer once the runs so far took ``budget_s`` (at least once).
 
