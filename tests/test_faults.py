@@ -784,6 +784,11 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["frequency-response", "--floor-frequency", "-1"],
          "argument --floor-frequency: -1 is not allowed: give a number >= 0"),  # said floor_frequency=-1.0
         (["lyapunov", "--tangent-tol", "1"], "argument --tangent-tol: 1 is not allowed: give a number in [0, 1)"),
+        (["bifurcation", "--param", "alpha", "--rtol", "1"],
+         "argument --rtol: 1 is not allowed: give a relative tolerance in [1e-15, 1)"),
+        (["time-history", "--atol=-1e-9"], "argument --atol: -1e-9 is not allowed: give a number >= 0"),
+        (["poincare", "--method", "euler"], "argument --method: invalid choice: 'euler'"),
+        (["chaos-map", "--steps-per-period", "0"], "argument --steps-per-period: 0 is not allowed"),
     ],
 )  # fmt: skip
 def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):

@@ -26,7 +26,7 @@ from ..engine.solver import Solver
 from ..engine.sweeps import Sweep, linspace, with_columns
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, STROBE_INDEX, Column
 from .base import Context, Study, StudyResult, Writer, check_not_set
-from .options import distance_or_zero, positive_int
+from .options import distance_or_zero, positive_int, solver_arguments, solver_of
 from .plotting import label, marker_size, new_figure, robust_limits, save
 
 #: Tolerances of the sweep studies: ten times tighter than the paper's 1e-6; the convergence
@@ -591,6 +591,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         help="skip the largest Lyapunov exponent (default: computed over the kept periods)",
     )
     settle_argument(p)
+    solver_arguments(p, SWEEP_SOLVER)
 
 
 def settle_argument(p: argparse.ArgumentParser) -> None:
@@ -718,6 +719,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         degrees=args.degrees,
         executor=ctx.executor,
         progress=ctx.progress,
+        solver=solver_of(args, SWEEP_SOLVER),
         table_format=ctx.table_format,
     )
 

@@ -47,7 +47,7 @@ from .bifurcation import (
     sweep_values,
     warn_of_short_protocol,
 )
-from .options import positive_float, positive_int
+from .options import positive_float, positive_int, solver_arguments, solver_of
 from .plotting import label, new_figure, save
 
 #: The period search: the longest period looked for (strobe points of the kept window / 2 at most).
@@ -685,6 +685,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
             "(default: one start)"
         ),
     )
+    solver_arguments(p, SWEEP_SOLVER)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -724,6 +725,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         y_degrees=args.y_degrees,
         executor=ctx.executor,
         progress=ctx.progress,
+        solver=solver_of(args, SWEEP_SOLVER),
         table_format=ctx.table_format,
     )
 

@@ -36,7 +36,7 @@ from ..engine.sweeps import Continuation, with_columns
 from ..engine.tables import COUNT, EXACT, INTEGRATED, Column
 from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
 from .bifurcation import SETTLE, SETTLED_AT, SETTLED_AT_COLUMN, SWEEP_SOLVER, check_sweep_ends, settle_argument
-from .options import non_negative_float, positive_float, positive_int
+from .options import non_negative_float, positive_float, positive_int, solver_arguments, solver_of
 from .plotting import label, letters, log_ticks, new_figure, panels, save, symbol
 
 #: The jump rule of :func:`detect_jumps`.
@@ -716,6 +716,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "bound, every step gets --dwell periods; the paper's protocol uses 1)",
     )
     settle_argument(p)
+    solver_arguments(p, SWEEP_SOLVER)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -747,6 +748,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         executor=ctx.executor,
         progress=ctx.progress,
         protocol={"f_start": start, "f_stop": stop, "f_step": args.step},
+        solver=solver_of(args, SWEEP_SOLVER),
         table_format=ctx.table_format,
     )
 

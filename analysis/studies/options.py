@@ -6,6 +6,8 @@ import argparse
 import math
 from collections.abc import Callable
 
+from ..engine.solver import METHODS, Solver
+
 
 def positive_int(text: str) -> int:
     """An integer >= 1 (``--periods``, ``--points``, ``--num``, ``--workers``).
@@ -141,6 +143,73 @@ def distance_or_zero(upper: float) -> Callable[[str], float]:
         return value
 
     return parse
+
+
+def relative_tolerance(text: str) -> float:
+    """A number in ``[1e-15, 1)`` (``--rtol``).
+
+    Parameters
+    ----------
+    text : str
+        The option's value as given.
+
+    Returns
+    -------
+    float
+        The value.
+    """
+    value = _number(text)
+    if not 1e-15 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a relative tolerance in [1e-15, 1)")
+    return value
+
+
+def solver_arguments(p: argparse.ArgumentParser, default: Solver) -> None:
+    """``--method``, ``--rtol``, ``--atol``, ``--steps-per-period``: how the study integrates.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The study's parser.
+    default : Solver
+        The study's own solver, whose settings are the defaults (its other settings are kept).
+    """
+    p.add_argument(
+        "--method",
+        choices=sorted(METHODS),
+        default=default.method,
+        help=f"integration method (default {default.method}; tsit5: Tsitouras 5(4); rk4: fixed steps)",
+    )
+    p.add_argument(
+        "--rtol", type=relative_tolerance, default=default.rtol, help=f"relative tolerance (default {default.rtol:g})"
+    )
+    p.add_argument(
+        "--atol", type=non_negative_float, default=default.atol, help=f"absolute tolerance (default {default.atol:g})"
+    )
+    p.add_argument(
+        "--steps-per-period",
+        type=positive_int,
+        default=default.steps_per_period,
+        help=f"rk4's steps per forcing period (default {default.steps_per_period})",
+    )
+
+
+def solver_of(args: argparse.Namespace, default: Solver) -> Solver:
+    """The solver that :func:`solver_arguments`' options ask for.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    default : Solver
+        The study's own solver (the one :func:`solver_arguments` was given).
+
+    Returns
+    -------
+    Solver
+        ``default`` with the method and tolerances of the options.
+    """
+    return default.replace(method=args.method, rtol=args.rtol, atol=args.atol, steps_per_period=args.steps_per_period)
 
 
 def _integer(text: str) -> int:

@@ -13,9 +13,9 @@ import pandas as pd
 from ..engine.integrate import poincare
 from ..engine.model import Model
 from ..engine.orbits import period_of
-from ..engine.solver import Solver
+from ..engine.solver import DEFAULT, Solver
 from .base import Context, Study, StudyResult, Writer
-from .options import count, positive_int
+from .options import count, positive_int, solver_arguments, solver_of
 from .plotting import label, letters, marker_size, panels, save
 
 
@@ -160,6 +160,7 @@ def poincare_study(
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
     p.add_argument("--points", type=positive_int, default=4300, help="strobe points kept (default 4300)")
+    solver_arguments(p, DEFAULT)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -170,6 +171,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         discard_periods=args.discard,
         points=args.points,
         coordinates=ctx.coordinates,
+        solver=solver_of(args, DEFAULT),
         table_format=ctx.table_format,
     )
 

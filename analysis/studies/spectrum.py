@@ -16,7 +16,7 @@ from ..engine.orbits import protocol_shortfalls
 from ..engine.solver import DEFAULT, DEFAULT_TANGENT_TOL, Solver
 from ..engine.tables import INTEGRATED, Column
 from .base import Context, Study, StudyResult, Writer
-from .options import count, fraction_below_one, positive_int
+from .options import count, fraction_below_one, positive_int, solver_arguments, solver_of
 from .plotting import new_figure, save
 
 #: The spectrum table's columns.
@@ -264,6 +264,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         help="reject a step whose error estimate of a tangent vector exceeds this fraction of its norm, in "
         f"[0, 1) (default {DEFAULT_TANGENT_TOL['dop853']:g}, DOP853's; 0: the state's error test alone)",
     )
+    solver_arguments(p, DEFAULT)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -273,7 +274,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         ctx.out,
         n_transient_periods=args.transient,
         n_periods=args.periods,
-        solver=DEFAULT.replace(tangent_tol=args.tangent_tol),
+        solver=solver_of(args, DEFAULT).replace(tangent_tol=args.tangent_tol),
         table_format=ctx.table_format,
     )
 

@@ -12,10 +12,10 @@ import pandas as pd
 
 from ..engine.integrate import Grid, check_samples, run_segment
 from ..engine.model import Model
-from ..engine.solver import Solver
+from ..engine.solver import DEFAULT, Solver
 from ..engine.tables import COMMON, annotate, model_columns
 from .base import Context, Study, StudyResult, Writer
-from .options import count, positive_float
+from .options import count, positive_float, solver_arguments, solver_of
 from .plotting import label, new_figure, save
 
 
@@ -168,6 +168,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--dt", type=positive_float, default=None, help="sampling interval in s (default: forcing period / 50)"
     )
+    solver_arguments(p, DEFAULT)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -179,6 +180,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         duration=args.duration,
         dt=args.dt,
         coordinates=ctx.coordinates,
+        solver=solver_of(args, DEFAULT),
         table_format=ctx.table_format,
     )
 
