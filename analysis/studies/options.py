@@ -181,16 +181,22 @@ def solver_arguments(p: argparse.ArgumentParser, default: Solver) -> None:
         help=f"integration method (default {default.method}; tsit5: Tsitouras 5(4); rk4: fixed steps)",
     )
     p.add_argument(
-        "--rtol", type=relative_tolerance, default=default.rtol, help=f"relative tolerance (default {default.rtol:g})"
+        "--rtol",
+        type=relative_tolerance,
+        default=default.rtol,
+        help=f"relative tolerance of dop853 and tsit5 (default {default.rtol:g})",
     )
     p.add_argument(
-        "--atol", type=non_negative_float, default=default.atol, help=f"absolute tolerance (default {default.atol:g})"
+        "--atol",
+        type=non_negative_float,
+        default=default.atol,
+        help=f"absolute tolerance of dop853 and tsit5 (default {default.atol:g})",
     )
     p.add_argument(
         "--steps-per-period",
         type=positive_int,
         default=default.steps_per_period,
-        help=f"rk4's steps per forcing period (default {default.steps_per_period})",
+        help=f"rk4's steps per forcing period; dop853 and tsit5 choose their own (default {default.steps_per_period})",
     )
 
 

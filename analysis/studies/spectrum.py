@@ -248,6 +248,7 @@ def spectrum_study(
         writer.warn(residual)
     table, history = spectrum_tables(spectrum)
     protocol: dict[str, Any] = dict(spectrum.protocol)
+    protocol["tangent_test"] = Solver.of(solver).tangent_test  # the bound in effect (tangent_tol None: the method's)
     writer.table("lyapunov_spectrum", table, protocol, columns=COLUMNS)
     writer.table("lyapunov_history", history, protocol, columns=history_columns(len(spectrum.exponents)))
     writer.figure(spectrum_figure(history, table, writer.out / figure_stem, t_start=spectrum.t_start, title=title))
@@ -262,7 +263,9 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         type=fraction_below_one,
         default=None,
         help="reject a step whose error estimate of a tangent vector exceeds this fraction of its norm, in "
-        f"[0, 1) (default {DEFAULT_TANGENT_TOL['dop853']:g}, DOP853's; 0: the state's error test alone)",
+        "[0, 1) (default: the method's, "
+        + ", ".join(f"{tol:g} {method}" for method, tol in DEFAULT_TANGENT_TOL.items())
+        + "; 0: the state's error test alone)",
     )
     solver_arguments(p, DEFAULT)
 

@@ -39,6 +39,8 @@ def test_solver_options_reach_the_tables(command, tmp_path):
     assert solvers, f"no table of {command} records its solver"
     for solver in solvers:
         assert (solver["method"], solver["rtol"], solver["atol"]) == ("tsit5", 3e-6, 2e-8)
+    if command == "lyapunov":  # the tangent vectors' bound follows the method: Tsit5's default
+        assert {p["tangent_test"] for p in protocols} == {1e-3}
 
 
 def test_rk4_steps_per_period_converge_at_fourth_order(tmp_path):
