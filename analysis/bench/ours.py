@@ -22,7 +22,7 @@ from ..engine.lyapunov import lyapunov_spectrum
 from ..engine.model import Model, load_model
 from ..engine.native import cdef, core_sources, main_source
 from ..engine.solver import Solver
-from .work import LONG_PERIODS, T_ERROR, measure, result_row
+from .work import LONG_PERIODS, T_ERROR, Measurement, measure, result_row
 
 HANDWRITTEN = Path(__file__).resolve().parent / "handwritten_halfcar.c"
 
@@ -210,10 +210,7 @@ def bench_levers(
     configs += [(label, model, Solver(), {lever: 0}) for lever, label in INTEGRATOR_LEVERS.items()]
     runs = [_lever_run(m, p, solver, settings) for _, m, solver, settings in configs]
     long_run = LONG_PERIODS * model.forcing_period(p)
-    timed = [measure(partial(run, long_run), 1) for run in runs]
-    for _ in range(max(1, repeats) - 1):  # round-robin, so that a slow spell of a shared machine hits every one
-        for measured, run in zip(timed, runs):
-            measured.seconds.extend(measure(partial(run, long_run), 1).seconds)
+    timed = _round_robin(runs, repeats, long_run)
     rows = []
     for (label, *_), run, measured in zip(configs, runs, timed):
         error = float(np.abs(run(t_error).y - ref).max())
@@ -230,6 +227,22 @@ def bench_levers(
     frame.insert(0, "model", model.name)
     frame.insert(4, "error_at_s", float(t_error))
     return frame
+
+
+def _round_robin(runs: list[Callable[[float], Any]], repeats: int, t_end: float) -> list[Measurement]:
+    """Time each of ``runs`` to ``t_end`` ``repeats`` times, one round over all of them after another.
+
+    A slow spell of a shared machine (seconds long) then slows every configuration alike, not
+    the one that happened to be timed during it.
+    """
+    seconds: list[list[float]] = [[] for _ in runs]
+    last: list[Any] = [None] * len(runs)
+    for _ in range(max(1, repeats)):
+        for i, run in enumerate(runs):
+            measured = measure(partial(run, t_end), 1)
+            seconds[i] += measured.seconds
+            last[i] = measured.result
+    return [Measurement(times, result) for times, result in zip(seconds, last)]
 
 
 def _lever_run(m: Model, p: dict[str, float], solver: Solver, settings: dict[str, float]) -> Callable[[float], Any]:

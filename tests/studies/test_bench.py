@@ -270,3 +270,31 @@ def test_every_integrator_lever_has_a_bench_row():
     from analysis.engine.integrate import LEVERS
 
     assert set(INTEGRATOR_LEVERS) == set(LEVERS)
+
+
+def test_levers_table_times_round_robin_each_run_under_its_own_levers(monkeypatch, model):
+    """bench_levers: round r times every configuration once, and each run sees its configuration's levers."""
+    import analysis.bench.ours as ours
+    from analysis.engine.integrate import LEVERS
+
+    calls = []
+
+    def fake_run_segment(m, w, t0, y0, t_end, solver, *, period):
+        calls.append((solver.events, tuple(sorted(LEVERS.items())), t_end))
+        return types.SimpleNamespace(n_rhs=len(calls), y=np.zeros(m.n_state))
+
+    monkeypatch.setattr(ours, "run_segment", fake_run_segment)
+    monkeypatch.setattr(ours, "_rebuilt_variants", lambda m: [])
+    p = model.default_params()
+    table = ours.bench_levers(model, p, np.zeros(model.n_state), repeats=3, t_error=1.0)
+    n = 2 + len(ours.INTEGRATOR_LEVERS)  # all on, events off, one row per integrator lever
+    expected = [(True, tuple(sorted(LEVERS.items())))] * 2
+    expected[1] = (False, expected[0][1])
+    expected += [(True, tuple(sorted({**LEVERS, lever: 0}.items()))) for lever in ours.INTEGRATOR_LEVERS]
+    long_run = ours.LONG_PERIODS * model.forcing_period(p)
+    timed, error_runs = calls[: 3 * n], calls[3 * n :]
+    assert [c[:2] for c in timed] == expected * 3 and {c[2] for c in timed} == {long_run}
+    assert [c[:2] for c in error_runs] == expected and {c[2] for c in error_runs} == {1.0}
+    assert table["lever"].tolist()[:2] == ["all on (default)", "switching surfaces not located (events off)"]
+    assert table["rhs_evaluations"].tolist() == [2 * n + i + 1 for i in range(n)]  # each from its last timed run
+    assert table["slowdown_vs_default"].iloc[0] == 1.0
