@@ -214,7 +214,22 @@ def solver_of(args: argparse.Namespace, default: Solver) -> Solver:
     -------
     Solver
         ``default`` with the method and tolerances of the options.
+
+    Raises
+    ------
+    ValueError
+        An option given that the chosen method does not use (``--rtol`` or ``--atol`` with
+        ``rk4``, ``--steps-per-period`` with an adaptive method), before anything is integrated.
     """
+    if args.method == "rk4":
+        unused = [f"--{name}" for name in ("rtol", "atol") if getattr(args, name) != getattr(default, name)]
+        remedy = "rk4 takes fixed steps: give --steps-per-period"
+    else:
+        unused = ["--steps-per-period"] if args.steps_per_period != default.steps_per_period else []
+        remedy = f"{args.method} chooses its own steps: give --rtol and --atol"
+    if unused:
+        verb = "does" if len(unused) == 1 else "do"
+        raise ValueError(f"{' and '.join(unused)} {verb} not apply to --method {args.method}: {remedy}")
     return default.replace(method=args.method, rtol=args.rtol, atol=args.atol, steps_per_period=args.steps_per_period)
 
 

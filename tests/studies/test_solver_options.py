@@ -55,3 +55,19 @@ def test_rk4_steps_per_period_converge_at_fourth_order(tmp_path):
     coarse = np.abs(run("200", "--method", "rk4", "--steps-per-period", "200") - reference).max()
     fine = np.abs(run("400", "--method", "rk4", "--steps-per-period", "400") - reference).max()
     assert 12 < coarse / fine < 22  # 2^4 = 16 (measured: 17.2, then 16.8 from 400 to 800)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--method", "rk4", "--rtol", "1e-9"], "--rtol does not apply to --method rk4: rk4 takes fixed steps"),
+        (["--method", "rk4", "--atol", "1e-3"], "--atol does not apply to --method rk4"),
+        (["--steps-per-period", "400"], "--steps-per-period does not apply to --method dop853: dop853 chooses its own"),
+        (["--method", "tsit5", "--steps-per-period", "50"], "--steps-per-period does not apply to --method tsit5"),
+    ],
+)
+def test_an_option_the_method_does_not_use_is_refused(options, message, tmp_path, capsys):
+    argv = ["time-history", "--model", "duffing", "--discard", "5", "--duration", "2", *options]
+    assert cli_main([*argv, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not list(tmp_path.glob("time_history*"))  # refused before anything was integrated or written
