@@ -29,6 +29,8 @@ DEFAULT_STEPS_PER_PERIOD = 200
 DEFAULT_TANGENT_TOL = {"dop853": 1e-2, "tsit5": 1e-3, "rk4": 0.0}
 #: The integration methods and their codes in the C core (``enum hc_method``).
 METHODS = {"dop853": 0, "rk4": 1, "tsit5": 2}
+#: The relative tolerances allowed, [low, high): below 1e-15 a double cannot resolve the error.
+RTOL_RANGE = (1e-15, 1.0)
 #: The adaptive methods (error control, events, singular terms).
 ADAPTIVE = ("dop853", "tsit5")
 
@@ -99,8 +101,9 @@ class Solver:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method={self.method!r}: use one of {', '.join(METHODS)}")
-        if not (np.isfinite(self.rtol) and 1e-15 <= self.rtol < 1.0):
-            raise ValueError(f"rtol={self.rtol!r}: must be in [1e-15, 1)")
+        low, high = RTOL_RANGE
+        if not (np.isfinite(self.rtol) and low <= self.rtol < high):
+            raise ValueError(f"rtol={self.rtol!r}: must be in [{low:g}, {high:g})")
         if not (np.isfinite(self.atol) and self.atol >= 0.0):
             raise ValueError(f"atol={self.atol!r}: must be finite and >= 0")
         if int(self.steps_per_period) != self.steps_per_period or self.steps_per_period < 1:

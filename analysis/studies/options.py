@@ -6,7 +6,7 @@ import argparse
 import math
 from collections.abc import Callable
 
-from ..engine.solver import METHODS, Solver
+from ..engine.solver import METHODS, RTOL_RANGE, Solver
 
 
 def positive_int(text: str) -> int:
@@ -159,8 +159,9 @@ def relative_tolerance(text: str) -> float:
         The value.
     """
     value = _number(text)
-    if not 1e-15 <= value < 1.0:
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a relative tolerance in [1e-15, 1)")
+    low, high = RTOL_RANGE  # the Solver's own bounds
+    if not low <= value < high:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a relative tolerance in [{low:g}, {high:g})")
     return value
 
 
