@@ -122,7 +122,8 @@ class LyapunovSpectrum:
     t_start, t_end : float
         The averaging interval [s].
     protocol : dict
-        Transient, periods, solver settings and the state dimension.
+        Transient, periods, blocks, the state dimension and the solver's settings (``"solver"``, as
+        every table's protocol holds them).
     """
 
     model_name: str
@@ -437,7 +438,7 @@ def lyapunov_spectrum(
         **{key: int(v) for key, v in counts.items()},
         "n_blocks": int(n_blocks),
         "n_state": n,
-        **solver.as_dict(),
+        "solver": solver.as_dict(),
     }
     mean_trace = tangent.trace_integral / elapsed
     return LyapunovSpectrum(model.name, exponents[order], stderr[order], mean_trace, history, t_start, t_end, protocol)

@@ -34,8 +34,7 @@ def test_solver_options_reach_the_tables(command, tmp_path):
     assert cli_main([*argv, *workers, "--out", str(tmp_path), "-q"]) == 0
     sidecars = [json.loads(p.read_text()) for p in tmp_path.glob("*.json")]
     protocols = [s.get("protocol", {}) for s in sidecars]
-    # a sweep's protocol holds its solver's settings as "solver"; a Lyapunov spectrum's holds them flat
-    solvers = [p.get("solver", p) for p in protocols if "solver" in p or "method" in p]
+    solvers = [p["solver"] for p in protocols if "solver" in p]
     assert solvers, f"no table of {command} records its solver"
     for solver in solvers:
         assert (solver["method"], solver["rtol"], solver["atol"]) == ("tsit5", 3e-6, 2e-8)
