@@ -25,10 +25,11 @@ import pandas as pd
 from ..engine import timeseries as ts
 from ..engine.lyapunov import LyapunovSpectrum, lyapunov_spectrum
 from ..engine.model import Model
+from ..engine.solver import DEFAULT, Solver
 from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, INTEGRATED, Column
 from ..engine.workers import process_pool
 from .base import Context, Study, StudyResult, Writer
-from .options import count, positive_float, positive_int
+from .options import count, positive_float, positive_int, solver_arguments, solver_of
 from .plotting import log_ticks, new_figure, save
 from .time_history import time_history
 
@@ -106,7 +107,9 @@ def diagnose(series: np.ndarray, protocol: Mapping[str, Any]) -> dict[str, Any]:
     return result
 
 
-def sample_series(model: Model, params: Mapping[str, float] | None, protocol: SeriesProtocol) -> pd.DataFrame:
+def sample_series(
+    model: Model, params: Mapping[str, float] | None, protocol: SeriesProtocol, solver: Solver | None = None
+) -> pd.DataFrame:
     """The sampled motion (``t`` and every state) the diagnostics are computed from.
 
     Parameters
@@ -117,6 +120,8 @@ def sample_series(model: Model, params: Mapping[str, float] | None, protocol: Se
         Its parameters.
     protocol : SeriesProtocol
         Discarded periods, sampling interval, number of samples.
+    solver : Solver or None
+        How to integrate (default :data:`analysis.engine.solver.DEFAULT`).
 
     Returns
     -------
@@ -129,6 +134,7 @@ def sample_series(model: Model, params: Mapping[str, float] | None, protocol: Se
         discard_periods=protocol.discard_periods,
         duration=(protocol.samples - 1) * protocol.dt,
         dt=protocol.dt,
+        solver=solver,
     )
 
 
@@ -522,6 +528,7 @@ def diagnostics_study(
     out: Path | str,
     *,
     protocol: SeriesProtocol = SeriesProtocol(),
+    solver: Solver | None = None,
     coordinates: Sequence[str] | None = None,
     reference: Mapping[str, Mapping[str, float]] | None = None,
     reference_name: str = "reference",
@@ -538,6 +545,9 @@ def diagnostics_study(
         Output directory.
     protocol
         Sampling and estimator settings.
+    solver
+        How the sampled motion and the exact spectrum are integrated (default
+        :data:`analysis.engine.solver.DEFAULT`).
     coordinates
         Coordinates analysed (default: the model's observed coordinates).
     reference, reference_name
@@ -555,15 +565,15 @@ def diagnostics_study(
     """
     chosen = model.select(coordinates)
     writer = Writer("timeseries", model, params, out, table_format)
-    series = sample_series(model, params, protocol)
+    series = sample_series(model, params, protocol, solver)
     proto = asdict(protocol)
     with contextlib.nullcontext(executor) if executor is not None else process_pool(None, len(chosen)) as pool:
         futures = {c: pool.submit(diagnose, series[c].to_numpy(), proto) for c in chosen}
         results = {c: f.result() for c, f in futures.items()}
     _warn_of_failures(writer, results, protocol)
-    exact = lyapunov_spectrum(model, params)
+    exact = lyapunov_spectrum(model, params, solver=solver)
     table = diagnostics_table(results, exact, reference, reference_name)
-    meta = {**proto, "exact_spectrum": exact.protocol}
+    meta = {**proto, "solver": Solver.of(solver).as_dict(), "exact_spectrum": exact.protocol}
     columns = diagnostics_columns(reference_name)
     writer.table("timeseries_table", table, meta, columns=columns)
     for name, frame in supporting_tables(results).items():
@@ -593,6 +603,7 @@ def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discard", type=count, default=1600, help="forcing cycles discarded (default 1600)")
     p.add_argument("--dt", type=positive_float, default=0.0043, help="sampling interval in s (default 0.0043 s)")
     p.add_argument("--samples", type=positive_int, default=100_000, help="samples per series (default 100000)")
+    solver_arguments(p, DEFAULT)
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
@@ -612,6 +623,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         ctx.params,
         ctx.out,
         protocol=protocol,
+        solver=solver_of(args, DEFAULT),
         coordinates=ctx.coordinates,
         executor=ctx.executor,
         table_format=ctx.table_format,

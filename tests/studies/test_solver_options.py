@@ -20,11 +20,12 @@ SHORT = {
     "lyapunov": ["--transient", "5", "--periods", "40"],
     "bifurcation": ["--param", "c", "--start", "0.05", "--stop", "0.5", "--num", "2", "--periods", "20", "--keep", "5"],
     "frequency-response": ["--param", "w", "--start", "0.8", "--stop", "1.2", "--step", "0.4", "--dwell", "6"],
+    "timeseries": ["--discard", "5", "--dt", "0.05", "--samples", "3000"],
     "chaos-map": ["--x", "c", "--x-start", "0.05", "--x-stop", "0.2", "--y", "F", "--y-start", "5", "--y-stop", "10"],
 }
 SHORT["frequency-response"] += ["--measure", "2", "--floor-frequency", "0"]
 SHORT["chaos-map"] += ["--x-num", "2", "--y-num", "2", "--periods", "20", "--keep", "8"]
-PARALLEL = {"bifurcation", "frequency-response", "chaos-map"}
+PARALLEL = {"bifurcation", "frequency-response", "chaos-map", "timeseries"}
 
 
 @pytest.mark.parametrize("command", sorted(SHORT))
@@ -38,6 +39,9 @@ def test_solver_options_reach_the_tables(command, tmp_path):
     assert solvers, f"no table of {command} records its solver"
     for solver in solvers:
         assert (solver["method"], solver["rtol"], solver["atol"]) == ("tsit5", 3e-6, 2e-8)
+    if command == "timeseries":  # the exact spectrum beside the estimates is integrated the same way
+        exact = [p["exact_spectrum"]["solver"] for p in protocols]
+        assert {(s["method"], s["rtol"], s["atol"]) for s in exact} == {("tsit5", 3e-6, 2e-8)}
     if command == "lyapunov":  # the tangent vectors' bound follows the method: Tsit5's default
         assert {p["tangent_test"] for p in protocols} == {1e-3}
 
