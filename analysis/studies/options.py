@@ -65,8 +65,34 @@ def count(text: str) -> int:
     return value
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0 (``--duration``, ``--dt``, timeouts).
+def _number_type(name: str, allowed: Callable[[float], bool], remedy: str, summary: str) -> Callable[[str], float]:
+    """An argparse type for a finite number that ``allowed`` accepts; else "<text> is not allowed: <remedy>".
+
+    Parameters
+    ----------
+    name : str
+        The type's name (as argparse and the API docs show it).
+    allowed : callable
+        Whether a finite value is allowed.
+    remedy : str
+        What to give instead, in the error.
+    summary : str
+        The first line of the type's docstring: what it allows and which options take it.
+
+    Returns
+    -------
+    callable
+        The argparse type: the option's text to its value.
+    """
+
+    def parse(text: str) -> float:
+        value = _number(text)
+        if not allowed(value):
+            raise argparse.ArgumentTypeError(f"{text} is not allowed: {remedy}")
+        return value
+
+    parse.__name__ = parse.__qualname__ = name
+    parse.__doc__ = f"""{summary}
 
     Parameters
     ----------
@@ -78,48 +104,33 @@ def positive_float(text: str) -> float:
     float
         The value.
     """
-    value = _number(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a positive number")
-    return value
+    return parse
 
 
-def non_negative_float(text: str) -> float:
-    """A finite number >= 0 (``--floor-frequency``: 0 turns it off).
-
-    Parameters
-    ----------
-    text : str
-        The option's value as given.
-
-    Returns
-    -------
-    float
-        The value.
-    """
-    value = _number(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a number >= 0")
-    return value
-
-
-def fraction_below_one(text: str) -> float:
-    """A number in ``[0, 1)`` (``--tangent-tol``: 0 turns it off).
-
-    Parameters
-    ----------
-    text : str
-        The option's value as given.
-
-    Returns
-    -------
-    float
-        The value.
-    """
-    value = _number(text)
-    if not 0.0 <= value < 1.0:
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a number in [0, 1), or 0 for none")
-    return value
+positive_float = _number_type(
+    "positive_float",
+    lambda v: v > 0,
+    "give a positive number",
+    "A finite number > 0 (``--duration``, ``--dt``, timeouts).",
+)
+non_negative_float = _number_type(
+    "non_negative_float",
+    lambda v: v >= 0,
+    "give a number >= 0",
+    "A finite number >= 0 (``--floor-frequency``: 0 turns it off; ``--atol``).",
+)
+fraction_below_one = _number_type(
+    "fraction_below_one",
+    lambda v: 0.0 <= v < 1.0,
+    "give a number in [0, 1), or 0 for none",
+    "A number in ``[0, 1)`` (``--tangent-tol``: 0 turns it off).",
+)
+relative_tolerance = _number_type(
+    "relative_tolerance",
+    lambda v: RTOL_RANGE[0] <= v < RTOL_RANGE[1],  # the Solver's own bounds
+    f"give a relative tolerance in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g})",
+    f"A number in ``[{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g})`` (``--rtol``).",
+)
 
 
 def distance_or_zero(upper: float) -> Callable[[str], float]:
@@ -135,34 +146,12 @@ def distance_or_zero(upper: float) -> Callable[[str], float]:
     callable
         The argparse type.
     """
-
-    def parse(text: str) -> float:
-        value = _number(text)
-        if not 0.0 <= value <= upper:
-            raise argparse.ArgumentTypeError(f"{text} is not allowed: give a distance in (0, {upper:g}], or 0 for none")
-        return value
-
-    return parse
-
-
-def relative_tolerance(text: str) -> float:
-    """A number in ``[1e-15, 1)`` (``--rtol``).
-
-    Parameters
-    ----------
-    text : str
-        The option's value as given.
-
-    Returns
-    -------
-    float
-        The value.
-    """
-    value = _number(text)
-    low, high = RTOL_RANGE  # the Solver's own bounds
-    if not low <= value < high:
-        raise argparse.ArgumentTypeError(f"{text} is not allowed: give a relative tolerance in [{low:g}, {high:g})")
-    return value
+    return _number_type(
+        "distance_or_zero",
+        lambda v: 0.0 <= v <= upper,
+        f"give a distance in (0, {upper:g}], or 0 for none",
+        f"A number in ``[0, {upper:g}]``, 0 for none.",
+    )
 
 
 def solver_arguments(p: argparse.ArgumentParser, default: Solver) -> None:
