@@ -1336,7 +1336,13 @@ static int accept_step(dop_state *st, hc_run *run, double t_start, double t_new,
     return HC_OK;
 }
 
-/* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms. */
+/* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms.
+ * The step size follows an I controller, as Hairer's DOP853 does (its PI parameter beta = 0).
+ * Measured on the half-car's 400 s run (rtol 1e-7 and 1e-8, with and without the singular
+ * terms): a PI controller (h *= safety err^-(1/8 - w beta) err_prev^beta, beta 0.04-0.05, w 0.2
+ * or 0.75) rejected 19-47 % fewer steps but accepted more, for 1-20 % more RHS evaluations
+ * (beta 0.08 made the rtol 1e-13 reference run collapse); safety 0.85-0.95 and max_factor 3-10
+ * moved the evaluations by under 4 %. */
 static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y, double t_end)
 {
     const double safety = 0.9, min_factor = 0.2, max_factor = 10.0;
