@@ -122,8 +122,9 @@ class LyapunovSpectrum:
     t_start, t_end : float
         The averaging interval [s].
     protocol : dict
-        Transient, periods, blocks, the state dimension and the solver's settings (``"solver"``, as
-        every table's protocol holds them).
+        Transient, periods, re-orthonormalisation interval, blocks, the state dimension, the
+        solver's settings (``"solver"``, as every table's protocol holds them) and the tangent
+        vectors' bound in effect (``"tangent_test"``).
     """
 
     model_name: str
@@ -439,6 +440,7 @@ def lyapunov_spectrum(
         "n_blocks": int(n_blocks),
         "n_state": n,
         "solver": solver.as_dict(),
+        "tangent_test": solver.tangent_test,  # the bound in effect (tangent_tol None: the method's)
     }
     mean_trace = tangent.trace_integral / elapsed
     return LyapunovSpectrum(model.name, exponents[order], stderr[order], mean_trace, history, t_start, t_end, protocol)

@@ -247,10 +247,8 @@ def spectrum_study(
     if residual:
         writer.warn(residual)
     table, history = spectrum_tables(spectrum)
-    protocol: dict[str, Any] = dict(spectrum.protocol)
-    protocol["tangent_test"] = Solver.of(solver).tangent_test  # the bound in effect (tangent_tol None: the method's)
-    writer.table("lyapunov_spectrum", table, protocol, columns=COLUMNS)
-    writer.table("lyapunov_history", history, protocol, columns=history_columns(len(spectrum.exponents)))
+    writer.table("lyapunov_spectrum", table, spectrum.protocol, columns=COLUMNS)
+    writer.table("lyapunov_history", history, spectrum.protocol, columns=history_columns(len(spectrum.exponents)))
     writer.figure(spectrum_figure(history, table, writer.out / figure_stem, t_start=spectrum.t_start, title=title))
     return writer.result(spectrum=spectrum)
 

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from analysis.cli import main as cli_main
+from analysis.studies import diagnostics
 
 #: short protocols on the Duffing oscillator, per study that takes the solver options
 SHORT = {
@@ -28,10 +29,22 @@ SHORT["chaos-map"] += ["--x-num", "2", "--y-num", "2", "--periods", "20", "--kee
 PARALLEL = {"bifurcation", "frequency-response", "chaos-map", "timeseries"}
 
 
+def _recording(function, calls):
+    """``function``, recording the ``solver`` of each call in ``calls``."""
+
+    def wrapper(*args, **kwargs):
+        calls.append(kwargs["solver"])
+        return function(*args, **kwargs)
+
+    return wrapper
+
+
 @pytest.mark.parametrize("command", sorted(SHORT))
-def test_solver_options_reach_the_tables(command, tmp_path):
+def test_solver_options_reach_the_tables(command, tmp_path, monkeypatch):
     argv = [command, "--model", "duffing", *SHORT[command], "--method", "tsit5", "--rtol", "3e-6", "--atol", "2e-8"]
     workers = ["--workers", "1"] if command in PARALLEL else []
+    sampled_with = []  # timeseries: the solver its sampled motion is integrated with (its tables record the argument)
+    monkeypatch.setattr(diagnostics, "time_history", _recording(diagnostics.time_history, sampled_with))
     assert cli_main([*argv, *workers, "--out", str(tmp_path), "-q"]) == 0
     sidecars = [json.loads(p.read_text()) for p in tmp_path.glob("*.json")]
     protocols = [s.get("protocol", {}) for s in sidecars]
@@ -39,9 +52,10 @@ def test_solver_options_reach_the_tables(command, tmp_path):
     assert solvers, f"no table of {command} records its solver"
     for solver in solvers:
         assert (solver["method"], solver["rtol"], solver["atol"]) == ("tsit5", 3e-6, 2e-8)
-    if command == "timeseries":  # the exact spectrum beside the estimates is integrated the same way
+    if command == "timeseries":  # the sampled motion and the exact spectrum beside the estimates alike
         exact = [p["exact_spectrum"]["solver"] for p in protocols]
         assert {(s["method"], s["rtol"], s["atol"]) for s in exact} == {("tsit5", 3e-6, 2e-8)}
+        assert [(s.method, s.rtol, s.atol) for s in sampled_with] == [("tsit5", 3e-6, 2e-8)]
     if command == "lyapunov":  # the tangent vectors' bound follows the method: Tsit5's default
         assert {p["tangent_test"] for p in protocols} == {1e-3}
 
