@@ -247,6 +247,39 @@ def test_sigterm_and_ctrl_c_keep_the_finished_points(tmp_path, sig, status):
     assert len(pd.read_csv(out / "lyapunov_c.csv")) == 16
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of ``pid`` so far (from /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_sigterm_and_ctrl_c_end_one_long_integration_at_once(tmp_path, sig, status):
+    """A study that runs one long C call in the main process (a transient of 3 million periods,
+    minutes of integration) stops at the integrator's next step, not when the call returns."""
+    argv = ["time-history", "--discard", "3000000", "--duration", "1", "--out", str(tmp_path), "-q"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analysis", *argv],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=with_default_ctrl_c,
+    )
+    try:
+        # the whole of a short run (imports, integration, table, figure) takes under 2.5 s of CPU
+        wait_for(lambda: cpu_seconds(proc.pid) > 5.0, timeout=60, what="the integration to be under way")
+        proc.send_signal(sig)
+        sent = time.monotonic()
+        _, stderr = proc.communicate(timeout=30)  # it took minutes, until the call returned
+        assert time.monotonic() - sent < 5.0
+    finally:
+        proc.kill()
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr and ("interrupted" in stderr or "terminated (SIGTERM)" in stderr)
+    assert not list(tmp_path.glob("time_history*"))
+
+
 def test_pool_workers_ignore_ctrl_c_and_die_with_the_block():
     """The pool's workers leave SIGINT to the main process; an exception in the block ends them at once."""
     with pytest.raises(RuntimeError, match="boom"):

@@ -16,6 +16,7 @@ import functools
 import math
 import numbers
 import os
+import threading
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,6 +38,7 @@ STATUS = {
     4: "an integrator argument was out of range",
     5: "a state component left the bound of the solver (state_bound): the motion diverges",
     6: "more attempted steps within one forcing period than the solver allows (max_steps_per_period): the motion has stopped being resolvable",
+    7: "stopped by a signal (SIGINT or SIGTERM) whose handler did not raise",
 }
 #: The integrator's speed levers (fields of ``hc_run``), all on by default. The benchmark switches
 #: each off in turn (:func:`levers`) to measure what it gains; nothing else should change them.
@@ -428,6 +430,8 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.max_steps_per_period = solver.max_steps_per_period or 0
     run.subtract_singular = int(solver.singular)
     run.tangent_tol = solver.tangent_test
+    # Ctrl-C and SIGTERM end a long call at its next step: Python runs its handlers in the main thread only
+    run.stop_on_signal = int(threading.current_thread() is threading.main_thread())
     for name, value in LEVERS.items():
         setattr(run, name, value)
     return run

@@ -37,6 +37,9 @@ def cdef() -> str:
 def main_source(name: str) -> str:
     """The translation unit of model ``name``'s extension: the core's trigonometry, the model, the core.
 
+    ``HC_WATCH_SIGNALS`` compiles in the core's signal watch (``hc_run.stop_on_signal``), which
+    an exported FMU leaves out.
+
     Parameters
     ----------
     name : str
@@ -47,7 +50,7 @@ def main_source(name: str) -> str:
     str
         The ``#include`` lines, in order.
     """
-    return f'#include "hc_trig.h"\n#include "{name}.c"\n#include "integrate.c"\n'
+    return f'#define HC_WATCH_SIGNALS 1\n#include "hc_trig.h"\n#include "{name}.c"\n#include "integrate.c"\n'
 
 
 def extension_inputs(name: str, model_sources: dict[str, str]) -> tuple[dict[str, str], str, str]:

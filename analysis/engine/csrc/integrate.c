@@ -1287,6 +1287,74 @@ static void start_state(dop_state *st, hc_run *run, const double *w, unsigned *m
                                         error_exponent(run->method));
 }
 
+/* ------------------------------------------------------------- signals ------ */
+
+/* run->stop_on_signal: while the run lasts, a handler of our own stands in for each of SIGINT
+ * and SIGTERM whose handler is a function (Python's, which marks the signal pending: the
+ * interpreter runs its Python handler once the call returns). Ours notes the signal for the
+ * loops and calls the handler it replaced, so the process sees the signal as before, only
+ * sooner: the run ends at its next step with HC_SIGNALLED, at the state it reached, instead of
+ * integrating on to t_end. A signal ignored or left at its default action is left alone (pool
+ * workers ignore SIGINT). Compiled only into the engine's extension (HC_WATCH_SIGNALS, where
+ * Python.h has enabled POSIX): an FMU leaves its host's signals alone. */
+#if defined(HC_WATCH_SIGNALS) && !defined(_WIN32)
+#include <errno.h>
+#include <signal.h>
+
+#define HC_NWATCHED 2
+static const int hc_watched[HC_NWATCHED] = {SIGINT, SIGTERM};
+static struct sigaction hc_replaced[HC_NWATCHED];
+static int hc_installed[HC_NWATCHED];
+static volatile sig_atomic_t hc_signal_seen;
+
+static void hc_on_signal(int sig, siginfo_t *info, void *context)
+{
+    const int saved_errno = errno;
+    hc_signal_seen = 1;
+    for (int i = 0; i < HC_NWATCHED; ++i) {
+        if (hc_watched[i] != sig) continue;
+        const struct sigaction *old = &hc_replaced[i];
+        if (old->sa_flags & SA_SIGINFO)
+            old->sa_sigaction(sig, info, context);
+        else
+            old->sa_handler(sig);
+    }
+    errno = saved_errno;
+}
+
+static void watch_signals(const hc_run *run)
+{
+    if (!run->stop_on_signal) return; /* (another thread's run may be watching) */
+    hc_signal_seen = 0;
+    for (int i = 0; i < HC_NWATCHED; ++i) {
+        struct sigaction old;
+        hc_installed[i] = 0;
+        if (sigaction(hc_watched[i], NULL, &old) != 0) continue;
+        const int is_function = (old.sa_flags & SA_SIGINFO) || (old.sa_handler != SIG_DFL && old.sa_handler != SIG_IGN);
+        if (!is_function) continue;
+        struct sigaction ours;
+        memset(&ours, 0, sizeof ours);
+        ours.sa_sigaction = hc_on_signal;
+        ours.sa_mask = old.sa_mask;
+        ours.sa_flags = SA_SIGINFO | (old.sa_flags & SA_ONSTACK);
+        hc_replaced[i] = old;
+        hc_installed[i] = sigaction(hc_watched[i], &ours, NULL) == 0;
+    }
+}
+
+static void unwatch_signals(void)
+{
+    for (int i = 0; i < HC_NWATCHED; ++i)
+        if (hc_installed[i]) sigaction(hc_watched[i], &hc_replaced[i], NULL), hc_installed[i] = 0;
+}
+
+static inline int signalled(const hc_run *run) { return run->stop_on_signal && hc_signal_seen; }
+#else
+static void watch_signals(const hc_run *run) { (void)run; }
+static void unwatch_signals(void) {}
+static inline int signalled(const hc_run *run) { (void)run; return 0; }
+#endif
+
 /* The step budgets: all attempted steps (max_steps), and those within one forcing period
  * (max_steps_per_period, counted from the first step at or after window->end). */
 typedef struct {
@@ -1338,7 +1406,7 @@ static int accept_step(dop_state *st, hc_run *run, double t_start, double t_new,
 
 /* DOP853 or Tsit5 (run->method), adaptive, with the switching surfaces and the singular terms.
  * The step size follows an I controller, as Hairer's DOP853 does (its PI parameter beta = 0).
- * Measured on the half-car's 400 s run (rtol 1e-7 and 1e-8, with and without the singular
+ * Measured with DOP853 on the half-car's 400 s run (rtol 1e-7 and 1e-8, with and without the singular
  * terms): a PI controller (h *= safety err^-(1/8 - w beta) err_prev^beta, beta 0.04-0.05, w 0.2
  * or 0.75) rejected 19-47 % fewer steps but accepted more, for 1-20 % more RHS evaluations
  * (beta 0.08 made the rtol 1e-13 reference run collapse); safety 0.85-0.95 and max_factor 3-10
@@ -1357,7 +1425,7 @@ static int integrate_adaptive(hc_run *run, const double *w, double t0, double *y
     observe(run, NULL, t0, st->z);
 
     while (st->t < t_end) {
-        status = within_budget(st, run, &window);
+        status = signalled(run) ? HC_SIGNALLED : within_budget(st, run, &window);
         if (status != HC_OK) break;
         const double h_min = 10.0 * (nextafter(st->t, INFINITY) - st->t);
         if (st->target < INFINITY && st->target - st->t <= h_min) {
@@ -1471,6 +1539,10 @@ static int integrate_rk4(hc_run *run, const double *w, double t0, double *y, dou
             status = HC_MAX_STEPS;
             break;
         }
+        if (signalled(run)) {
+            status = HC_SIGNALLED;
+            break;
+        }
         const double t_new = (step == n_steps - 1) ? t_end : t0 + (double)(step + 1) * h;
         const double hh = t_new - t;
         for (int i = 0; i < m; ++i) ztmp[i] = z[i] + 0.5 * hh * k1[i];
@@ -1527,6 +1599,9 @@ int hc_integrate(hc_run *run, const double *w, double t0, double *y, double t_en
     run->t = t0;
     if (!check_input(run, t0, t_end)) return HC_BAD_INPUT;
     if (!state_finite(y)) return HC_NONFINITE;
-    if (run->method == HC_RK4) return integrate_rk4(run, w, t0, y, t_end);
-    return integrate_adaptive(run, w, t0, y, t_end);
+    watch_signals(run);
+    const int status = run->method == HC_RK4 ? integrate_rk4(run, w, t0, y, t_end)
+                                             : integrate_adaptive(run, w, t0, y, t_end);
+    unwatch_signals();
+    return status;
 }
