@@ -20,7 +20,8 @@ one RHS evaluation beside a hand-written C version and each speed lever switched
 Output in ``--out``: ``bench.csv`` (work, tool, method, setting, error, wall-time median and
 spread over repeats, RHS evaluations), ``bench_ensemble.csv``, ``bench_throughput.csv``,
 ``bench_settle.csv`` (what taking settled orbits changes in (g)), ``bench_ratios.csv`` (our
-speedup at equal or better error, (a) and (b)), ``bench_levers.csv``, ``bench_rhs_cost.csv``, the
+speedup at equal or better error, (a) and (b)), ``bench_levers.csv``, ``bench_rhs_cost.csv``,
+``bench_steps.csv`` and ``bench_floor.csv`` (where the steps go, and the smooth floor), the
 work-precision plot ``work_precision.png``/``.pdf`` and ``bench.md``, the summary
 (:mod:`analysis.bench.report`).
 """
@@ -46,7 +47,7 @@ from .expressions import jitcode_system, lambdified_rhs, sympy_rhs
 from .ours import bench_derivation, bench_levers, bench_lyapunov, bench_rhs_cost
 from .peers import load_peers
 from .report import markdown_summary, ratios, work_precision_figure
-from .steps import attribution_table
+from .steps import attribution_table, smooth_floor
 from .throughput import settle_accuracy, throughput_tables
 from .work import CONTACT_T_ERROR, LEVER_REPEATS, T_ERROR, bench_methods, frame, our_methods, reference_state
 
@@ -179,6 +180,8 @@ def _our_core_tables(
     tables = {"bench_rhs_cost": bench_rhs_cost(model, n_calls=100_000 if quick else 2_000_000)}
     log("where the steps go (step log by switching surface)")
     tables["bench_steps"] = attribution_table(model, p)
+    log("the smooth floor (every spring linear)")
+    tables["bench_floor"] = smooth_floor(model, p)
     if not quick:
         log("levers, on the half-car and on the car that can leave the road")
         contact = load_model("halfcar_contact")
@@ -217,6 +220,7 @@ def _write_outputs(
         tables.get("bench_levers"),
         protocol,
         steps=tables.get("bench_steps"),
+        floor=tables.get("bench_floor"),
         settle=tables.get("bench_settle"),
     )
     (out / "bench.md").write_text(summary)

@@ -7,7 +7,7 @@ from ..engine.tables import COUNT, ERROR, ESTIMATE, EXACT, Column
 _TEXT = "-"
 
 #: Every column of the bench tables (bench, bench_ensemble, bench_throughput, bench_ratios,
-#: bench_rhs_cost, bench_levers, bench_steps); a table uses those it has.
+#: bench_rhs_cost, bench_levers, bench_steps, bench_floor); a table uses those it has.
 BENCH_COLUMNS: dict[str, Column] = {
     "work": Column(_TEXT, "what is timed: (a) ... (h), as in the bench's docstring"),
     "tool": Column(_TEXT, "who computes it: ours or a peer (its package and right-hand side)"),
@@ -69,6 +69,13 @@ BENCH_COLUMNS: dict[str, Column] = {
     "error_at_s": Column("s", "when the error is measured, from rest", EXACT),
     "lever": Column(_TEXT, "the speed lever switched off (or all on)"),
     "slowdown_vs_default": Column("1", "wall time / that with all levers on", ESTIMATE),
+    "variant": Column(_TEXT, "the model's exponents, with or without the singular terms, or every spring linear"),
+    "run_accepted_per_period": Column(
+        "1", "the run's accepted steps (cut and landed ones included), per forcing period", EXACT
+    ),
+    "run_rejected_per_period": Column(
+        "1", "the run's redone steps (rejected, overshot, flipped), per forcing period", EXACT
+    ),
     "surface": Column(_TEXT, "the switching surface a step is nearest (or away from any crossing)"),
     "kind": Column(_TEXT, "the surface's kind: damper (a branch, cut) or spring (a zero crossing, landed on)"),
     "crossings_per_period": Column("1", "crossings of the surface per forcing period", EXACT),

@@ -230,6 +230,7 @@ def markdown_summary(
     *,
     steps: pd.DataFrame | None = None,
     settle: pd.DataFrame | None = None,
+    floor: pd.DataFrame | None = None,
 ) -> str:
     """bench.md: every table of the run, the ratios measured in it, and the load it ran under.
 
@@ -256,6 +257,8 @@ def markdown_summary(
     settle
         bench_settle.csv's rows (:func:`~analysis.bench.throughput.settle_accuracy`; None or
         empty: no section).
+    floor
+        bench_floor.csv's rows (:func:`~analysis.bench.steps.smooth_floor`; None: no section).
 
     Returns
     -------
@@ -273,6 +276,8 @@ def markdown_summary(
         lines += _lever_lines(levers)
     if steps is not None:
         lines += _step_lines(steps)
+    if floor is not None:
+        lines += _floor_lines(floor, table)
     lines += ["", f"The whole bench took {protocol['seconds']:.0f} s."]
     return "\n".join(lines) + "\n"
 
@@ -389,6 +394,47 @@ def _lever_lines(levers: pd.DataFrame) -> list[str]:
         f"| {r.model} | {r.lever} | {r.wall_s_best:.3f} | {r.slowdown_vs_default:.2f}x | {r.error:.1e} (at {r.error_at_s:g}) | {r.rhs_evaluations:.3g} |"
         for r in levers.itertuples()
     ]
+
+
+def _floor_lines(floor: pd.DataFrame, table: pd.DataFrame) -> list[str]:
+    """The smooth floor: the 400 s run's steps with linear springs beside the model's exponents, and
+    what its evaluations would take at the cost per evaluation of our (b) run at that tolerance."""
+    setting = floor["setting"].iloc[0]
+    lines = [
+        "",
+        f"The smooth floor: the 400 s run from rest at {setting} (DOP853, events on) on the build with the "
+        "exponents as parameters, with the model's exponents and with every spring linear (exponent 1: no "
+        "singularity at a zero crossing, though the steps still land on it; the dampers' branches stay):",
+        "",
+        "| variant | accepted / period | redone / period | RHS evaluations |",
+        "|---|---|---|---|",
+    ]
+    for r in floor.itertuples():
+        lines.append(
+            f"| {r.variant} | {r.run_accepted_per_period:.1f} | {r.run_rejected_per_period:.1f} | {r.rhs_evaluations:.3g} |"
+        )
+    n = floor.set_index("variant")["rhs_evaluations"]
+    smooth, plain, singular = (float(n.iloc[i]) for i in (2, 0, 1))
+    lines += [
+        "",
+        f"- The spring crossings cost {plain / smooth:.2f}x the linear car's evaluations ({singular / smooth:.2f}x with the singular terms).",
+    ]
+    ours = table[
+        table["work"].str.startswith("b:")
+        & (table["tool"] == "ours")
+        & (table["method"] == "DOP853 (events, singular terms)")
+        & (table["setting"] == setting)
+    ]
+    if len(ours) == 1:
+        row = ours.iloc[0]
+        per_evaluation = float(row["wall_s_median"]) / float(row["rhs_evaluations"])
+        lines.append(
+            f"- At the cost per evaluation of our (b) run with the singular terms at {setting} "
+            f"({1e9 * per_evaluation:.0f} ns, the build with frozen exponents: {1e3 * float(row['wall_s_median']):.0f} ms), "
+            f"the linear car's evaluations would take {1e3 * per_evaluation * smooth:.0f} ms: about what a "
+            "400 s run could cost if its spring crossings cost nothing."
+        )
+    return lines
 
 
 def _step_lines(steps: pd.DataFrame) -> list[str]:

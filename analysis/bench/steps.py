@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ..engine.integrate import STEP_KINDS, initial_state, run_segment
-from ..engine.model import Model
+from ..engine.model import Model, load_model
 from ..engine.solver import Solver
 from .work import ATOL_PER_RTOL, rtol_label
 
@@ -172,6 +172,64 @@ def attribution_table(
         block = step_attribution(model, p, solver)
         blocks.append(block.assign(setting=setting)[["setting", *block.columns]])
     return pd.concat(blocks, ignore_index=True)
+
+
+#: the variants of :func:`smooth_floor`: (name, singular terms, every frozen exponent set to 1)
+FLOOR_VARIANTS = (
+    ("the model's exponents", False, False),
+    ("the model's exponents, singular terms", True, False),
+    ("every spring exponent 1 (linear: smooth)", False, True),
+)
+
+
+def smooth_floor(model: Model, p: dict[str, float], rtol: float = 1e-7, duration: float = 400.0) -> pd.DataFrame:
+    """bench_floor.csv: what the run costs with smooth springs, the floor that better crossings approach.
+
+    The run of ``duration`` seconds from rest, on the build with the exponents as parameters
+    (``unfreeze=True``, the same code for every variant), with the model's exponents and with every
+    frozen parameter (the spring exponents n of ``sgn(D)|D|^n``) set to 1, which makes each
+    spring linear and the vector field smooth at its zero crossing; the dampers' branches stay.
+    Its steps and RHS evaluations are what the non-smooth flow would cost if its crossings cost
+    nothing (its motion differs, so the floor is an estimate of the step density, not of a run).
+
+    Parameters
+    ----------
+    model
+        The model (its frozen parameters are its exponents).
+    p
+        Its parameters by name.
+    rtol
+        DOP853's tolerance (``atol = rtol * 1e-2``), events on.
+    duration
+        Seconds integrated from rest.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per :data:`FLOOR_VARIANTS`: ``variant``, ``setting``, ``run_accepted_per_period``,
+        ``run_rejected_per_period`` and ``rhs_evaluations``.
+    """
+    unfrozen = load_model(model.name, unfreeze=True)
+    exponents = [name for name, info in model.parameters.items() if info.frozen is not None]
+    rows = []
+    for variant, singular, linear in FLOOR_VARIANTS:
+        q = unfrozen.params({**p, **dict.fromkeys(exponents if linear else [], 1.0)})
+        period = unfrozen.forcing_period(q)
+        solver = Solver("dop853", rtol, rtol * ATOL_PER_RTOL, singular=singular)
+        seg = run_segment(
+            unfrozen, unfrozen.work(q), 0.0, initial_state(unfrozen, None), duration, solver, period=period
+        )
+        periods = duration / period
+        rows.append(
+            {
+                "variant": variant,
+                "setting": rtol_label(rtol),
+                "run_accepted_per_period": seg.n_accepted / periods,
+                "run_rejected_per_period": seg.n_rejected / periods,
+                "rhs_evaluations": seg.n_rhs,
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def attribution_summary(table: pd.DataFrame) -> dict[str, float]:

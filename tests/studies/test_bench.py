@@ -73,6 +73,10 @@ def test_bench_runs_at_tiny_sizes(tmp_path):
     steps = pd.read_csv(tmp_path / "bench_steps.csv")
     assert set(steps["setting"]) == {"rtol=1e-07", "rtol=1e-08", "rtol=1e-07 singular"}
     assert "Where the steps go" in result["summary"]
+    # the smooth floor: linear springs (no singular crossing) need fewer evaluations than the model's exponents
+    floor = pd.read_csv(tmp_path / "bench_floor.csv").set_index("variant")["rhs_evaluations"]
+    assert floor.iloc[2] < floor.iloc[1] < floor.iloc[0]
+    assert "The smooth floor" in result["summary"]
     # every column of every bench table is described, with a unit
     for sidecar in tmp_path.glob("bench*.json"):
         for column in json.loads(sidecar.read_text())["columns"]:
