@@ -108,7 +108,19 @@ def memory_budget() -> int:
     return int(value)
 
 
-def _gib(n_bytes: float) -> str:
+def memory_size(n_bytes: float) -> str:
+    """A size for a message: in GiB from a quarter of one, in MiB below.
+
+    Parameters
+    ----------
+    n_bytes : float
+        The size in bytes.
+
+    Returns
+    -------
+    str
+        E.g. ``"1.5 GiB"`` or ``"12 MiB"``.
+    """
     return f"{n_bytes / 2**30:.3g} GiB" if n_bytes >= 2**28 else f"{n_bytes / 2**20:.3g} MiB"
 
 
@@ -146,8 +158,8 @@ def check_samples(model: Model, n: int, dt: float, *, note: str = "", interval: 
         else f"At most {fits:.4g} samples fit: a shorter run or fewer samples (--points, --periods)"
     )
     raise OutputTooLargeError(
-        f"{model.name}: {n:.4g} samples of {model.n_state} states every {dt:.4g} s would take {_gib(size)}, "
-        f"above the memory budget of {_gib(budget)} (HALFCAR_MEMORY_BUDGET; it keeps a mistyped parameter or "
+        f"{model.name}: {n:.4g} samples of {model.n_state} states every {dt:.4g} s would take {memory_size(size)}, "
+        f"above the memory budget of {memory_size(budget)} (HALFCAR_MEMORY_BUDGET; it keeps a mistyped parameter or "
         f"interval from exhausting the machine's memory). {remedy}; or raise HALFCAR_MEMORY_BUDGET{note}"
     )
 

@@ -35,7 +35,15 @@ import numpy as np
 import pandas as pd
 
 from .display import short_array, summary_html
-from .integrate import OutputTooLargeError, Tangent, _gib, initial_state, memory_budget, random_direction, run_segment
+from .integrate import (
+    OutputTooLargeError,
+    Tangent,
+    initial_state,
+    memory_budget,
+    memory_size,
+    random_direction,
+    run_segment,
+)
 from .model import Model
 from .solver import Solver
 from .tables import COUNT, ERROR, INTEGRATED, Column, annotate
@@ -346,8 +354,8 @@ def _check_history(n_periods: int, qr_every: int, k: int) -> int:
     )
     raise OutputTooLargeError(
         f"n_periods={n_periods} (the averaging periods), qr_every={qr_every}: the running exponents at each of the "
-        f"{capacity - 16} re-orthonormalisations would take {_gib(capacity * row)}, above the memory budget "
-        f"of {_gib(budget)} (HALFCAR_MEMORY_BUDGET). {fits}; or, in the Python API, re-orthonormalise less "
+        f"{capacity - 16} re-orthonormalisations would take {memory_size(capacity * row)}, above the memory budget "
+        f"of {memory_size(budget)} (HALFCAR_MEMORY_BUDGET). {fits}; or, in the Python API, re-orthonormalise less "
         "often (a larger qr_every) or ask for fewer exponents (n_exponents); or raise HALFCAR_MEMORY_BUDGET"
     )
 
