@@ -21,8 +21,8 @@ from ..engine.branches import periodic_branches
 from ..engine.continuation import SHOOTING, Branch, summary_columns, summary_rows
 from ..engine.model import Model
 from ..engine.orbits import ORBIT_PERIOD
-from ..engine.tables import SOLVED, Column, find_table, read_table
-from .base import Context, Study, StudyResult, Writer, check_not_set
+from ..engine.tables import SOLVED, Column, find_table, read_sidecar, read_table
+from .base import LOG, Context, Study, StudyResult, Writer, check_not_set
 from .frequency_response import jump_table_columns, jump_value_columns, sweep_seeds
 from .plotting import label, log_ticks, new_figure, panels, save, symbol
 
@@ -166,6 +166,7 @@ def continuation_figure(
     param: str,
     coordinates: Sequence[str],
     title: str = "",
+    span: tuple[float, float] | None = None,
 ) -> list[Path]:
     """Branches (stable solid, unstable dashed; bifurcations marked) of each coordinate, over the sweep.
 
@@ -185,6 +186,8 @@ def continuation_figure(
         The coordinates to draw, one panel each.
     title : str, optional
         The figure's title.
+    span : (float, float), optional
+        The continuation's interval: the x range when neither a branch nor a sweep is drawn.
 
     Returns
     -------
@@ -225,6 +228,8 @@ def continuation_figure(
                 ax.plot(b["value"], b[coord], marker, color=color, ms=6.5, mfc="none", mew=1.6, label=kind, zorder=3)
         ax.set_yscale("log")
         log_ticks(ax)
+        if span is not None and table.empty and sweep is None:
+            ax.set_xlim(*span)
         ax.set_xlabel(label(param, model.parameter(param).unit))
         ax.set_ylabel(f"max |{symbol(coord)}| over the orbit [{model.unit(coord)}]")
         ax.grid(True, which="both", alpha=0.25)
@@ -390,6 +395,14 @@ def continuation_study(
         model, params, param, start, stop, seeds=seeds, max_points=max_points, period_doubled=period_doubled
     )
     table = continuation_table(model, branches)
+    if not branches:
+        reason = (
+            f"no periodic branch found in {param} = [{start:g}, {stop:g}]: branches start from the attractors "
+            f"integration reaches at the interval's ends and at {len(seeds)} seeds from a frequency response's end "
+            "states, so a branch no stable orbit leads to is not found"
+        )
+        writer.warn(reason)
+        writer.record_failures(stem, 1, 1, reason, "searches")
     protocol = _search_protocol(
         (param, start, stop), seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled
     )
@@ -401,7 +414,9 @@ def continuation_study(
             "frequency_response_jumps_labelled", labelled, protocol, columns=labelled_jump_columns(model, param)
         )
     writer.figure(
-        continuation_figure(model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title)
+        continuation_figure(
+            model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title, span=(start, stop)
+        )
     )
     return writer.result(table=table, labelled=labelled, branches=branches)
 
@@ -422,8 +437,66 @@ def _seeds_within(
     return [(v, y) for v, y in seeds if start <= v <= stop]
 
 
-def _read_if_present(path: Path) -> pd.DataFrame | None:
-    return read_table(path) if find_table(path) is not None else None
+#: The tables of a frequency response that :func:`stored_response` reads, by the keyword of
+#: :func:`continuation_study` they are passed as.
+STORED_RESPONSE = {
+    "sweep": "frequency_response",
+    "jumps": "frequency_response_jumps",
+    "states": "frequency_response_states",
+}
+
+
+def stored_response(
+    out: Path, model: Model, params: Mapping[str, float] | None, param: str
+) -> dict[str, pd.DataFrame | None]:
+    """A frequency response of ``param`` in ``out`` (the command line's: it seeds and underlies the
+    branches), when its sidecar says it is of this model with these parameters (``param`` aside).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The output directory.
+    model : Model
+        The model continued.
+    params : mapping of str to float or None
+        Its parameters.
+    param : str
+        The continuation parameter (the response swept it: its value there may differ).
+
+    Returns
+    -------
+    dict
+        :data:`STORED_RESPONSE`'s keys to the tables, or to None (none there, or another model's
+        or other parameters', which is said in a warning of logger ``analysis.studies``).
+    """
+    found = {key: find_table(out / stem) for key, stem in STORED_RESPONSE.items()}
+    if found["sweep"] is None:
+        return dict.fromkeys(STORED_RESPONSE)
+    stored = read_sidecar(found["sweep"])
+    mismatch = _other_run(stored, model, params, param)
+    if mismatch:
+        LOG.warning(
+            f"the frequency response in {out} is not used (seeds, sweep drawn, jumps labelled): "
+            f"{mismatch}; run frequency-response with this model and these parameters into --out first"
+        )
+        return dict.fromkeys(STORED_RESPONSE)
+    return {key: read_table(path) if path is not None else None for key, path in found.items()}
+
+
+def _other_run(stored: Mapping[str, Any], model: Model, params: Mapping[str, float] | None, param: str) -> str:
+    """How a stored table's sidecar differs from a run of ``model`` at ``params`` (``param`` aside): "" if not."""
+    if stored.get("model") != model.name or stored.get("spec_sha256") != model.spec_hash:
+        return f"it is of model {stored.get('model')!r}" + (
+            " (another spec)" if stored.get("model") == model.name else ""
+        )
+    now, then = model.params(params), stored.get("parameters", {})
+    differ = [
+        f"{name} = {then.get(name)!r} there, {value!r} here"
+        for name, value in now.items()
+        if name != param
+        and not (isinstance(then.get(name), float | int) and math.isclose(then[name], value, rel_tol=1e-12))
+    ]
+    return f"its parameters differ ({'; '.join(differ[:3])}{'; ...' if len(differ) > 3 else ''})" if differ else ""
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
@@ -450,11 +523,7 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         stop = declared[1] if stop is None else stop
     if not start < stop:
         raise ValueError(f"--start {start:g}, --stop {stop:g}: need --start < --stop")
-    # A frequency response in --out seeds the continuation and is drawn under it.
-    tables: dict[str, Any] = {
-        key: _read_if_present(ctx.out / f"frequency_response{suffix}")
-        for key, suffix in (("sweep", ""), ("jumps", "_jumps"), ("states", "_states"))
-    }
+    stored = stored_response(ctx.out, ctx.model, ctx.params, param)
     return continuation_study(
         ctx.model,
         ctx.params,
@@ -464,7 +533,9 @@ def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
         stop=stop,
         coordinates=ctx.coordinates,
         table_format=ctx.table_format,
-        **tables,
+        sweep=stored["sweep"],
+        jumps=stored["jumps"],
+        states=stored["states"],
     )
 
 

@@ -616,3 +616,56 @@ def test_the_supporting_tables_of_a_full_diagnosis_have_the_columns_an_empty_one
     tables = supporting_tables({"x_b": result})
     assert {name: tuple(frame.columns) for name, frame in tables.items()} == SUPPORT_COLUMNS
     assert all(len(frame) for frame in tables.values())
+
+
+def test_a_continuation_uses_a_stored_frequency_response_only_of_its_model_and_parameters(tmp_path, caplog):
+    """The command line's continuation reads the frequency response in --out (seeds, the sweep drawn, the
+    jumps labelled) only when that response's sidecar names the same model and parameters, f aside."""
+    out = tmp_path / "out"
+    response = ["frequency-response", "--model", "quarter_car", "--start", "1", "--stop", "3", "--step", "0.5"]
+    assert cli_main([*response, "--dwell", "10", "--measure", "3", "--workers", "1", "--out", str(out), "-q"]) == 0
+    continuation = ["continuation", "--start", "1", "--stop", "3", "--out", str(out)]
+    for other, reason in (
+        (["--model", "quarter_car_contact"], "it is of model 'quarter_car'"),
+        (["--model", "quarter_car", "--set", "A=0.03"], "its parameters differ (A = 0.02 there, 0.03 here)"),
+    ):
+        caplog.clear()
+        assert cli_main([*continuation, *other]) == 0
+        assert f"is not used (seeds, sweep drawn, jumps labelled): {reason}" in caplog.text
+        assert not (out / "frequency_response_jumps_labelled.csv").exists()
+        assert json.loads((out / "continuation_f.json").read_text())["protocol"]["seeds"] == []
+    caplog.clear()
+    assert cli_main([*continuation, "--model", "quarter_car"]) == 0  # its own: used
+    assert "is not used" not in caplog.text
+    assert (out / "frequency_response_jumps_labelled.csv").exists()
+    assert json.loads((out / "continuation_f.json").read_text())["protocol"]["seeds"]
+
+
+def test_a_continuation_that_finds_no_branch_says_so_and_fails(tmp_path, capsys):
+    """Past the flutter threshold (feedback a > stiffness k) the oscillator has no stable orbit to start a
+    branch from: the table is empty and the command says why, with exit status 1."""
+    spec = tmp_path / "feedback.py"
+    spec.write_text(
+        "import sympy as sp\n"
+        "from derivation.spec import ModelSpec, t\n"
+        "def spec():\n"
+        "    s = ModelSpec(name='feedback', title='oscillator with feedback', spring_units='si')\n"
+        "    m = s.parameter('m', 1.0, 'kg', 'mass', kind='mass')\n"
+        "    k = s.parameter('k', 100.0, 'N/m', 'stiffness', kind='stiffness')\n"
+        "    c = s.parameter('c', 0.5, 'kg/s', 'damping', kind='damping')\n"
+        "    a = s.parameter('a', 0.0, 'N/m', 'feedback gain', kind='coefficient')\n"
+        "    F = s.parameter('F', 1.0, 'N', 'force amplitude', kind='amplitude')\n"
+        "    f = s.parameter('f', 1.0, 'Hz', 'forcing frequency', kind='frequency', sweep=(0.5, 3.0))\n"
+        "    x = s.coordinate('x', 'm', 'position')\n"
+        "    s.point_mass('mass', m, x)\n"
+        "    s.spring('spring', k, 1, upper=x, lower=0, preload=0)\n"
+        "    s.damper('damper', c, upper=x, lower=0)\n"
+        "    s.force('drive', F, sp.cos(2 * sp.pi * f * t), height=x)\n"
+        "    s.force('feedback', a, x, height=x)\n"
+        "    s.forcing_period = 1 / f\n"
+        "    return s\n"
+    )
+    assert cli_main(["continuation", "--model", str(spec), "--set", "a=110", "--out", str(tmp_path / "out")]) == 1
+    assert "no periodic branch found in f = [0.5, 3]" in capsys.readouterr().err
+    assert pd.read_csv(tmp_path / "out" / "continuation_f.csv").empty
+    assert cli_main(["continuation", "--model", str(spec), "--out", str(tmp_path / "stable")]) == 0  # a = 0: one branch
