@@ -819,9 +819,10 @@ def test_the_dask_client_is_closed_after_a_run_and_after_a_failed_one(tmp_path, 
         (["lyapunov", "--tangent-tol", "1"], "argument --tangent-tol: 1 is not allowed: give a number in [0, 1)"),
         (["bifurcation", "--param", "alpha", "--rtol", "1"],
          "argument --rtol: 1 is not allowed: give a relative tolerance in [1e-15, 1)"),
-        (["time-history", "--atol=-1e-9"], "argument --atol: -1e-9 is not allowed: give a number >= 0"),
+        (["time-history", "--atol=-1e-9"], "argument --atol: -1e-9 is not allowed: give a positive number"),
         (["poincare", "--method", "euler"], "argument --method: invalid choice: 'euler'"),
         (["chaos-map", "--steps-per-period", "0"], "argument --steps-per-period: 0 is not allowed"),
+        (["poincare", "--atol", "0"], "argument --atol: 0 is not allowed: give a positive number"),
     ],
 )  # fmt: skip
 def test_bad_option_values_are_refused_naming_the_option(capsys, argv, needle):

@@ -47,7 +47,8 @@ class Solver:
         DOP853's twelve, for loose tolerances) or ``"rk4"`` (classical fixed-step
         Runge-Kutta, the paper's method).
     rtol, atol
-        The adaptive methods' relative and absolute tolerances on the state components.
+        The adaptive methods' relative and absolute tolerances on the state components
+        (``atol > 0``: a purely relative test cannot be met where a component is zero).
     steps_per_period
         RK4's steps per forcing period.
     max_steps
@@ -104,8 +105,11 @@ class Solver:
         low, high = RTOL_RANGE
         if not (np.isfinite(self.rtol) and low <= self.rtol < high):
             raise ValueError(f"rtol={self.rtol!r}: must be in [{low:g}, {high:g})")
-        if not (np.isfinite(self.atol) and self.atol >= 0.0):
-            raise ValueError(f"atol={self.atol!r}: must be finite and >= 0")
+        if not (np.isfinite(self.atol) and self.atol > 0.0):
+            raise ValueError(
+                f"atol={self.atol!r}: must be finite and > 0 (a purely relative test cannot be met where a state "
+                "component is zero: at rest, and wherever an oscillating one crosses zero)"
+            )
         if int(self.steps_per_period) != self.steps_per_period or self.steps_per_period < 1:
             raise ValueError(f"steps_per_period={self.steps_per_period!r}: must be a positive integer")
         if self.max_steps is not None and self.max_steps < 1:

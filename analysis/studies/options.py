@@ -117,7 +117,7 @@ non_negative_float = _number_type(
     "non_negative_float",
     lambda v: v >= 0,
     "give a number >= 0",
-    "A finite number >= 0 (``--floor-frequency``: 0 turns it off; ``--atol``).",
+    "A finite number >= 0 (``--floor-frequency``: 0 turns it off).",
 )
 fraction_below_one = _number_type(
     "fraction_below_one",
@@ -178,7 +178,7 @@ def solver_arguments(p: argparse.ArgumentParser, default: Solver) -> None:
     )
     p.add_argument(
         "--atol",
-        type=non_negative_float,
+        type=positive_float,
         default=default.atol,
         help=f"absolute tolerance of dop853 and tsit5 (default {default.atol:g})",
     )
