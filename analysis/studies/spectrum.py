@@ -151,7 +151,7 @@ def _spectrum_panel(ax: Any, index: np.ndarray, lam: np.ndarray, err: np.ndarray
 LIOUVILLE_TOLERANCE = 1e-2
 
 
-def liouville_residual(spectrum: LyapunovSpectrum, tangent_tol: float, tolerance: float = LIOUVILLE_TOLERANCE) -> str:
+def liouville_residual(spectrum: LyapunovSpectrum, solver: Solver, tolerance: float = LIOUVILLE_TOLERANCE) -> str:
     """What is wrong when a full spectrum's sum misses the mean trace of J ("" when it does not).
 
     Liouville: the exponents of the whole spectrum sum to the time average of trace J along
@@ -162,8 +162,9 @@ def liouville_residual(spectrum: LyapunovSpectrum, tangent_tol: float, tolerance
     ----------
     spectrum : LyapunovSpectrum
         The spectrum (a partial one, fewer exponents than states, is not tested).
-    tangent_tol : float
-        The tangent vectors' bound it was integrated with (for the remedy).
+    solver : Solver
+        What it was integrated with (for the remedy: a smaller tangent-vector bound for the
+        adaptive methods, more steps for RK4).
     tolerance : float, optional
         The miss allowed, relative to ``max(|mean trace|, sum of |exponents|)``.
 
@@ -182,13 +183,17 @@ def liouville_residual(spectrum: LyapunovSpectrum, tangent_tol: float, tolerance
     return (
         f"the exponents sum to {total:.4g} 1/s, not to the mean trace of J along the orbit, {trace:.4g} 1/s "
         f"(Liouville: an exact identity), by {100 * abs(total - trace) / size:.1f} %: the tangent vectors were "
-        "integrated less accurately than the state, and the fast exponents are off by about as much; "
-        + (
-            f"use a smaller --tangent-tol (now {tangent_tol:g})"
-            if tangent_tol > 0
-            else "give --tangent-tol, e.g. 0.001"
-        )
+        "integrated less accurately than the state, and the fast exponents are off by about as much; " + _remedy(solver)
     )
+
+
+def _remedy(solver: Solver) -> str:
+    """How to integrate the tangent vectors more accurately with ``solver``'s method."""
+    if solver.method == "rk4":
+        return f"give more --steps-per-period (now {solver.steps_per_period})"
+    if solver.tangent_test > 0:
+        return f"use a smaller --tangent-tol (now {solver.tangent_test:g})"
+    return "give --tangent-tol, e.g. 0.001"
 
 
 def spectrum_study(
@@ -243,7 +248,7 @@ def spectrum_study(
     spectrum = lyapunov_spectrum(
         model, params, n_transient_periods=n_transient_periods, n_periods=n_periods, solver=solver
     )
-    residual = liouville_residual(spectrum, Solver.of(solver).tangent_test)
+    residual = liouville_residual(spectrum, Solver.of(solver))
     if residual:
         writer.warn(residual)
     table, history = spectrum_tables(spectrum)
@@ -269,6 +274,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace, ctx: Context) -> StudyResult:
+    if args.method == "rk4" and args.tangent_tol is not None:
+        raise ValueError("--tangent-tol does not apply to --method rk4: rk4 takes fixed steps: give --steps-per-period")
     return spectrum_study(
         ctx.model,
         ctx.params,

@@ -134,15 +134,19 @@ def test_the_tangent_vectors_test_rejects_almost_no_step_where_the_half_car_move
 
 def test_a_spectrum_whose_sum_misses_the_mean_trace_is_said(halfcar):
     """Liouville's identity (sum of the exponents = mean trace of J) holds to 1e-8 at the paper's point; at rest,
-    with the tangent vectors' test off, the sum misses by half the trace, and the study says so."""
+    with the tangent vectors' test off, the sum misses by half the trace, and the study says so, with the remedy
+    of the method: a smaller tangent-vector bound, or for RK4 (whose steps at 20 a period miss by 22 %) more steps."""
     from analysis.studies.spectrum import liouville_residual
 
     good = lyapunov_spectrum(halfcar, None, n_transient_periods=100, n_periods=400)
-    assert liouville_residual(good, 0.01) == ""
+    assert liouville_residual(good, Solver()) == ""
     at_rest = halfcar.params({"A": 0.0})
     bad = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=100, n_periods=400, solver=Solver(tangent_tol=0))
-    message = liouville_residual(bad, 0.0)
+    message = liouville_residual(bad, Solver(tangent_tol=0))
     assert message.startswith(f"the exponents sum to {bad.exponents.sum():.4g} 1/s, not to the mean trace of J")
     assert message.endswith("give --tangent-tol, e.g. 0.001")
     loose = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=100, n_periods=400, solver=Solver(tangent_tol=0.1))
-    assert liouville_residual(loose, 0.1).endswith("use a smaller --tangent-tol (now 0.1)")  # misses by 3 %
+    assert liouville_residual(loose, Solver(tangent_tol=0.1)).endswith("use a smaller --tangent-tol (now 0.1)")  # 3 %
+    coarse = Solver("rk4", steps_per_period=20)
+    rk4 = lyapunov_spectrum(halfcar, at_rest, n_transient_periods=10, n_periods=100, solver=coarse)
+    assert liouville_residual(rk4, coarse).endswith("give more --steps-per-period (now 20)")

@@ -88,3 +88,10 @@ def test_an_option_the_method_does_not_use_is_refused(options, message, tmp_path
     assert cli_main([*argv, "--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
     assert not list(tmp_path.glob("time_history*"))  # refused before anything was integrated or written
+
+
+def test_the_tangent_vectors_bound_is_refused_with_rk4(tmp_path, capsys):
+    argv = ["lyapunov", "--model", "duffing", "--transient", "5", "--periods", "40", "--method", "rk4"]
+    assert cli_main([*argv, "--tangent-tol", "0.1", "--out", str(tmp_path)]) == 2
+    assert "--tangent-tol does not apply to --method rk4: rk4 takes fixed steps" in capsys.readouterr().err
+    assert not list(tmp_path.glob("lyapunov*"))
