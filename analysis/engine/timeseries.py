@@ -496,7 +496,9 @@ def _fit_scaling_region(
     coef, cov = np.polyfit(logs_r[idx], logs_c[idx], 1, cov=True)
     fit_error = float(math.sqrt(cov[0, 0]))
     spread = float(np.ptp(slopes[idx])) / 2
-    return float(coef[0]), max(fit_error, spread), (float(radii[idx[0]]), float(radii[idx[-1]])), slopes
+    # beside a radius without pairs (C = 0) the slope is infinite: no slope, as at C = 0 itself
+    shown = np.where(np.isfinite(slopes), slopes, np.nan)
+    return float(coef[0]), max(fit_error, spread), (float(radii[idx[0]]), float(radii[idx[-1]])), shown
 
 
 # ----------------------------------------------------------------- Wolf et al.

@@ -58,6 +58,18 @@ def test_henon_correlation_dimension(henon_x):
     assert result.error < 0.05 and result.fit_range[0] < result.fit_range[1]
 
 
+def test_a_local_slope_beside_a_radius_without_pairs_is_none_not_infinite():
+    """At radii below the smallest distance (here 1/299: evenly spaced points) C(r) = 0; the slope beside
+    one (log 0 = -inf) is NaN, as at it."""
+    points = np.random.default_rng(3).permutation(np.linspace(0.0, 1.0, 300))
+    result = ts.correlation_dimension(points, 1, 1, theiler=1, n_reference=None, min_pairs=10)
+    empty = result.correlation_sum == 0
+    assert empty.any() and not empty.all()
+    assert not np.isinf(result.local_slopes).any()
+    assert np.isnan(result.local_slopes[empty]).all()
+    assert np.isfinite(result.local_slopes[~empty][1:]).all()  # the first counted radius borders an empty one
+
+
 @pytest.mark.slow
 def test_lorenz_correlation_dimension(lorenz_x):
     delay = ts.first_minimum(ts.mutual_information(lorenz_x, 60))
