@@ -1051,3 +1051,21 @@ def spec():
     slip = load_model(str(tmp_path / "slip.py"))
     assert slip.periodicity_defect({"F": 1e-10}) > 0.1  # relative to the forcing, not to the springs' forces
     assert load_model("halfcar").periodicity_defect(None) < 1e-12
+
+
+@pytest.mark.slow
+def test_the_compiler_s_warnings_are_not_printed_and_its_errors_are_in_the_message(tmp_path):
+    """A model without switches draws gcc warnings from the core (-Wall's array bounds on the unused
+    switch arrays; two before the compiler's output was captured): a build prints none of them; a
+    compiler that fails has what it said in the build's message."""
+    spec = str(ROOT / "docs" / "examples" / "oscillator.py")
+    env = {**ENV, "HALFCAR_CACHE_DIR": str(tmp_path / "cache")}  # nothing cached: a build is needed
+    built = halfcar_cli("build", spec, env=env)
+    assert built.returncode == 0, built.stderr
+    assert "warning:" not in built.stderr and "warning:" not in built.stdout
+    failing = tmp_path / "failing-cc"
+    failing.write_text("#!/bin/sh\necho 'failing-cc: error: nothing compiles here' >&2\nexit 1\n")
+    failing.chmod(0o755)
+    failed = halfcar_cli("build", spec, env={**env, "HALFCAR_CACHE_DIR": str(tmp_path / "other"), "CC": str(failing)})
+    assert failed.returncode == 1
+    assert "building _hc_oscillator" in failed.stderr and "failing-cc: error: nothing compiles here" in failed.stderr

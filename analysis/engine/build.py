@@ -484,6 +484,28 @@ def _load_cached(name: str, target: Path, ready: Path, *, quiet: bool = False) -
         return None
 
 
+@contextlib.contextmanager
+def _compiler_output(path: Path) -> Iterator[Path]:
+    """While the compiler runs, the process's stdout and stderr (the descriptors the compiler
+    inherits) go to ``path``: its warnings, harmless in generated code (an unused variable) and in
+    the core for a model without switches, are not printed; a failed build's message includes them."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with path.open("wb") as sink:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield path
+            finally:
+                os.dup2(saved[0], 1)
+                os.dup2(saved[1], 2)
+    finally:
+        for fd in saved:
+            os.close(fd)
+
+
 def _compile(
     name: str,
     files: dict[str, str],
@@ -507,10 +529,11 @@ def _compile(
         ffi.set_source(name, main, include_dirs=[str(source_dir)], extra_compile_args=list(flags))
         log = io.StringIO()
         try:
-            with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-                built = Path(ffi.compile(tmpdir=str(work), verbose=False))
+            with _compiler_output(work / "compiler.log") as compiler, contextlib.redirect_stdout(log):
+                with contextlib.redirect_stderr(log):
+                    built = Path(ffi.compile(tmpdir=str(work), verbose=False))
         except Exception as exc:  # cffi raises VerificationError / distutils errors
-            text = f"{type(exc).__name__}: {exc}\n{log.getvalue()}"
+            text = f"{type(exc).__name__}: {exc}\n{log.getvalue()}{compiler.read_text(errors='replace')}"
             (root / (name + ".failed")).write_text(text)
             if shutil.which(compiler_command()) is None:
                 raise CompilerNotFoundError(f"the C compiler disappeared: {INSTALL_HINT}") from exc
