@@ -565,6 +565,8 @@ def diagnostics_study(
     """
     chosen = model.select(coordinates)
     writer = Writer("timeseries", model, params, out, table_format)
+    for warning in sampling_warnings(protocol, model.forcing_period(params)):
+        writer.warn(warning)
     series = sample_series(model, params, protocol, solver)
     proto = asdict(protocol)
     with contextlib.nullcontext(executor) if executor is not None else process_pool(None, len(chosen)) as pool:
@@ -581,6 +583,44 @@ def diagnostics_study(
     units = {c: model.unit(c) for c in chosen}
     writer.figure(diagnostics_figures(results, table, writer.out, protocol.dt, reference_name, units))
     return writer.result(table=table, series=series, exact=exact, protocol_meta=meta)
+
+
+#: Fewest forcing periods a series should span, and fewest samples a period, before the study warns.
+MIN_PERIODS_SPANNED, MIN_SAMPLES_PER_PERIOD = 100, 8
+
+
+def sampling_warnings(protocol: SeriesProtocol, period: float) -> list[str]:
+    """What is wrong with the sampling for a motion of forcing period ``period`` (the defaults are
+    the paper's half-car's: 0.0043 s, 65 samples a period at 3.6 Hz, 10^5 samples, 1548 periods).
+
+    Parameters
+    ----------
+    protocol : SeriesProtocol
+        The sampling interval and number of samples.
+    period : float
+        The model's forcing period [s].
+
+    Returns
+    -------
+    list of str
+        The warnings: a series spanning fewer than :data:`MIN_PERIODS_SPANNED` forcing periods,
+        or sampled fewer than :data:`MIN_SAMPLES_PER_PERIOD` times a period; each with its remedy.
+    """
+    warnings = []
+    spanned = (protocol.samples - 1) * protocol.dt / period
+    if spanned < MIN_PERIODS_SPANNED:
+        warnings.append(
+            f"the series spans {spanned:.3g} forcing periods ({protocol.samples} samples every {protocol.dt:g} s, "
+            f"period {period:.4g} s): the dimensions and exponents of an attractor need many; give a larger --dt "
+            f"or more --samples (at least {MIN_PERIODS_SPANNED} periods)"
+        )
+    per_period = period / protocol.dt
+    if per_period < MIN_SAMPLES_PER_PERIOD:
+        warnings.append(
+            f"{per_period:.3g} samples a forcing period (--dt {protocol.dt:g} s, period {period:.4g} s): the delays "
+            f"and neighbours resolve little of the motion; give --dt <= {period / MIN_SAMPLES_PER_PERIOD:.3g} s"
+        )
+    return warnings
 
 
 def _warn_of_failures(writer: Writer, results: Mapping[str, dict[str, Any]], protocol: SeriesProtocol) -> None:

@@ -669,3 +669,15 @@ def test_a_continuation_that_finds_no_branch_says_so_and_fails(tmp_path, capsys)
     assert "no periodic branch found in f = [0.5, 3]" in capsys.readouterr().err
     assert pd.read_csv(tmp_path / "out" / "continuation_f.csv").empty
     assert cli_main(["continuation", "--model", str(spec), "--out", str(tmp_path / "stable")]) == 0  # a = 0: one branch
+
+
+def test_a_series_too_short_or_too_coarse_for_its_forcing_period_is_said():
+    """The paper's sampling (0.0043 s, 10^5 samples) spans 1548 periods of the half-car at 3.6 Hz, 65 samples
+    each; 5000 such samples of a 2 pi s period span 3.4 periods, and 1 s samples give 6.3 a period."""
+    from analysis.studies.diagnostics import SeriesProtocol, sampling_warnings
+
+    assert sampling_warnings(SeriesProtocol(), 1 / 3.6) == []
+    (short,) = sampling_warnings(SeriesProtocol(samples=5000), 2 * np.pi)
+    assert short.startswith("the series spans 3.42 forcing periods (5000 samples every 0.0043 s, period 6.283 s)")
+    (coarse,) = sampling_warnings(SeriesProtocol(dt=1.0), 2 * np.pi)
+    assert coarse.startswith("6.28 samples a forcing period (--dt 1 s, period 6.283 s)")
