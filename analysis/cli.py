@@ -406,7 +406,7 @@ def add_common(p: argparse.ArgumentParser, study: Study) -> None:
             action="append",
             default=[],
             metavar="NAME",
-            help="a coordinate to plot and tabulate (repeatable; default: the model's observed coordinates)",
+            help="a coordinate to plot, and to tabulate where a table is per coordinate (frequency-response, timeseries; repeatable; default: the model's observed coordinates)",
         )
     if study.parallel:
         p.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
