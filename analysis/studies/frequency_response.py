@@ -672,6 +672,9 @@ def frequency_response_study(
     table, states = split_response(raw, sweep.param)
     table = table[table["coordinate"].isin(chosen) | (table["status"] != "ok")].reset_index(drop=True)
     jumps = detect_jumps(table, param=sweep.param, **JUMP_RULE)
+    coarse = coarse_jumps_note(jumps, sweep.param)
+    if coarse:
+        writer.warn(coarse)
     bounded = bounded_dwell_note(table, dwell, sweep.param)
     if bounded:
         LOG.info(f"{name}: {bounded}")
@@ -687,6 +690,43 @@ def frequency_response_study(
             )
         )
     return writer.result(table=table, jumps=jumps, states=states, param=sweep.param)
+
+
+def coarse_jumps_note(jumps: pd.DataFrame, param: str, ratio: float = JUMP_RULE["ratio"]) -> str:
+    """Which jumps lie at steps too coarse for the jump rule ("" when none).
+
+    The rule (:func:`detect_jumps`) calls a change of the amplitude by ``ratio`` from one step to
+    the next a jump, which presumes steps fine enough that a smooth response changes by less: at a
+    step where ``param`` changes by more than ``sqrt(ratio) - 1`` of itself (18 %), a response that
+    grows as the parameter's square (a resonance flank, an amplitude proportional to a forcing
+    amplitude, squared) changes by ``ratio`` without a jump.
+
+    Parameters
+    ----------
+    jumps : pandas.DataFrame
+        :func:`detect_jumps`' table.
+    param : str
+        The swept parameter.
+    ratio : float, optional
+        The rule's amplitude ratio.
+
+    Returns
+    -------
+    str
+        The warning, with how many jumps and the remedy.
+    """
+    before, after = jump_columns(param)
+    a, b = jumps[before].to_numpy(dtype=float), jumps[after].to_numpy(dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.abs(b - a) / np.minimum(np.abs(a), np.abs(b))
+    coarse = ~(relative <= math.sqrt(ratio) - 1.0)  # a step from or to 0 is infinitely coarse
+    if not coarse.any():
+        return ""
+    return (
+        f"{int(coarse.sum())} of the {len(jumps)} jumps lie at steps where {param} changes by more than "
+        f"{100 * (math.sqrt(ratio) - 1):.0f} % of itself, over which a smooth response can change by the rule's "
+        f"{ratio:g}x: check them against both sweeps, or sweep in finer steps"
+    )
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:

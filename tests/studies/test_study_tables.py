@@ -681,3 +681,15 @@ def test_a_series_too_short_or_too_coarse_for_its_forcing_period_is_said():
     assert short.startswith("the series spans 3.42 forcing periods (5000 samples every 0.0043 s, period 6.283 s)")
     (coarse,) = sampling_warnings(SeriesProtocol(dt=1.0), 2 * np.pi)
     assert coarse.startswith("6.28 samples a forcing period (--dt 1 s, period 6.283 s)")
+
+
+def test_jumps_at_steps_too_coarse_for_the_rule_are_said():
+    """A response proportional to the square of a parameter changes by 1.4x, the rule's ratio, over a step of
+    18 % of the parameter: jumps at such steps are named, those at fine steps are not."""
+    from analysis.studies.frequency_response import coarse_jumps_note
+
+    fine = pd.DataFrame({"A_before": [1.0, 2.0], "A_after": [1.1, 2.3]})  # 10 % and 15 %
+    assert coarse_jumps_note(fine, "A") == ""
+    coarse = pd.DataFrame({"A_before": [0.0, 0.01, 1.0], "A_after": [0.01, 0.02, 1.05]})  # from 0, 100 %, 5 %
+    assert coarse_jumps_note(coarse, "A").startswith("2 of the 3 jumps lie at steps where A changes by more than 18 %")
+    assert coarse_jumps_note(coarse.iloc[::-1].set_axis(["A_after", "A_before"], axis=1), "A").startswith("2 of")
