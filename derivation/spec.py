@@ -889,7 +889,12 @@ class ModelSpec:
             unknown = sp.sympify(expr).free_symbols - allowed
             if unknown:
                 names = ", ".join(sorted(str(s) for s in unknown))
-                raise SpecError(f"model {self.name!r}: {label} uses undeclared symbol(s) {names}")
+                hint = (
+                    " (time is derivation.spec.t, not a new Symbol('t'): import it)"
+                    if any(str(s) == "t" for s in unknown)
+                    else " (declare each with parameter() or coordinate())"
+                )
+                raise SpecError(f"model {self.name!r}: {label} uses undeclared symbol(s) {names}{hint}")
         if self.forcing_period is None:
             raise SpecError(f"model {self.name!r}: set forcing_period (the Poincare sampling interval)")
         period = sp.sympify(self.forcing_period).subs({p.symbol: p.default for p in self.parameters})

@@ -30,7 +30,16 @@ def test_undeclared_symbol_is_an_error():
 
     spec = oscillator()
     spec.damper("ghost", sp.Symbol("c_ghost"), upper=spec.coordinates[0].symbol, lower=0)
-    with pytest.raises(SpecError, match=r"undeclared symbol.*c_ghost"):
+    with pytest.raises(SpecError, match=r"undeclared symbol.*c_ghost \(declare each with parameter\(\)"):
+        derive(spec)
+
+
+def test_a_time_symbol_of_its_own_is_named_as_such():
+    import sympy as sp
+
+    spec = oscillator()
+    spec.force("drift", 1.0, sp.Symbol("t"), height=spec.coordinates[0].symbol)
+    with pytest.raises(SpecError, match=r"undeclared symbol\(s\) t \(time is derivation.spec.t, not a new Symbol"):
         derive(spec)
 
 
