@@ -395,14 +395,13 @@ def continuation_study(
         model, params, param, start, stop, seeds=seeds, max_points=max_points, period_doubled=period_doubled
     )
     table = continuation_table(model, branches)
-    if not branches:
-        reason = (
-            f"no periodic branch found in {param} = [{start:g}, {stop:g}]: branches start from the attractors "
-            f"integration reaches at the interval's ends and at {len(seeds)} seeds from a frequency response's end "
-            "states, so a branch no stable orbit leads to is not found"
+    if not branches:  # a result, not a failure: a chaotic car may reach no periodic orbit
+        sources = f" and at {len(seeds)} end states of a frequency response" if seeds else ""
+        writer.warn(
+            f"no periodic branch found in {param} = [{start:g}, {stop:g}]: branches start from the periodic orbits "
+            f"that integration reaches at the interval's ends{sources}, so a branch no stable orbit leads to is "
+            "not found (the table is empty)"
         )
-        writer.warn(reason)
-        writer.record_failures(stem, 1, 1, reason, "searches")
     protocol = _search_protocol(
         (param, start, stop), seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled
     )
@@ -472,8 +471,10 @@ def stored_response(
     found = {key: find_table(out / stem) for key, stem in STORED_RESPONSE.items()}
     if found["sweep"] is None:
         return dict.fromkeys(STORED_RESPONSE)
-    stored = read_sidecar(found["sweep"])
-    mismatch = _other_run(stored, model, params, param)
+    try:
+        mismatch = _other_run(read_sidecar(found["sweep"]), model, params, param)
+    except (OSError, ValueError) as exc:  # no sidecar, or not JSON: nothing says what it was run with
+        mismatch = f"its sidecar cannot be read ({type(exc).__name__}), so nothing says what it was run with"
     if mismatch:
         LOG.warning(
             f"the frequency response in {out} is not used (seeds, sweep drawn, jumps labelled): "

@@ -641,9 +641,9 @@ def test_a_continuation_uses_a_stored_frequency_response_only_of_its_model_and_p
     assert json.loads((out / "continuation_f.json").read_text())["protocol"]["seeds"]
 
 
-def test_a_continuation_that_finds_no_branch_says_so_and_fails(tmp_path, capsys):
+def test_a_continuation_that_finds_no_branch_says_so(tmp_path, capsys):
     """Past the flutter threshold (feedback a > stiffness k) the oscillator has no stable orbit to start a
-    branch from: the table is empty and the command says why, with exit status 1."""
+    branch from: the table is empty and the command says why (a result, not a failure: exit 0)."""
     spec = tmp_path / "feedback.py"
     spec.write_text(
         "import sympy as sp\n"
@@ -665,8 +665,10 @@ def test_a_continuation_that_finds_no_branch_says_so_and_fails(tmp_path, capsys)
         "    s.forcing_period = 1 / f\n"
         "    return s\n"
     )
-    assert cli_main(["continuation", "--model", str(spec), "--set", "a=110", "--out", str(tmp_path / "out")]) == 1
-    assert "no periodic branch found in f = [0.5, 3]" in capsys.readouterr().err
+    assert cli_main(["continuation", "--model", str(spec), "--set", "a=110", "--out", str(tmp_path / "out")]) == 0
+    assert (
+        "no periodic branch found in f = [0.5, 3]: branches start from the periodic orbits" in capsys.readouterr().err
+    )
     assert pd.read_csv(tmp_path / "out" / "continuation_f.csv").empty
     assert cli_main(["continuation", "--model", str(spec), "--out", str(tmp_path / "stable")]) == 0  # a = 0: one branch
 
@@ -693,3 +695,15 @@ def test_jumps_at_steps_too_coarse_for_the_rule_are_said():
     coarse = pd.DataFrame({"A_before": [0.0, 0.01, 1.0], "A_after": [0.01, 0.02, 1.05]})  # from 0, 100 %, 5 %
     assert coarse_jumps_note(coarse, "A").startswith("2 of the 3 jumps lie at steps where A changes by more than 18 %")
     assert coarse_jumps_note(coarse.iloc[::-1].set_axis(["A_after", "A_before"], axis=1), "A").startswith("2 of")
+
+
+def test_a_stored_frequency_response_without_its_sidecar_is_not_used(tmp_path, caplog):
+    out = tmp_path / "out"
+    response = ["frequency-response", "--model", "quarter_car", "--start", "1", "--stop", "2", "--step", "0.5"]
+    assert cli_main([*response, "--dwell", "10", "--measure", "3", "--workers", "1", "--out", str(out), "-q"]) == 0
+    (out / "frequency_response.json").unlink()
+    assert cli_main(["continuation", "--model", "quarter_car", "--start", "1", "--stop", "2", "--out", str(out)]) == 0
+    assert (
+        "is not used (seeds, sweep drawn, jumps labelled): its sidecar cannot be read (FileNotFoundError)"
+        in caplog.text
+    )
