@@ -41,7 +41,7 @@ import pandas as pd
 from derivation import __version__
 
 from .engine.build import BuildError, CacheError, CompilerNotFoundError, LockBusy, exclusive_lock
-from .engine.integrate import IntegrationError
+from .engine.integrate import RAISING_HANDLERS, IntegrationError
 from .engine.model import Model, builtin_models, load_model
 from .engine.sweeps import LOCK_NAME
 from .engine.workers import WorkerLost, process_pool
@@ -608,6 +608,9 @@ def configure_logging(command: str, *, quiet: bool = False, verbose: bool = Fals
 
 def _on_sigterm(signum: int, frame: Any) -> None:
     raise Terminated()
+
+
+RAISING_HANDLERS.add(_on_sigterm)  # a long integration ends at its next step for it
 
 
 def _error_status(exc: BaseException) -> tuple[int, str] | None:

@@ -22,6 +22,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -1069,3 +1070,39 @@ def test_the_compiler_s_warnings_are_not_printed_and_its_errors_are_in_the_messa
     failed = halfcar_cli("build", spec, env={**env, "HALFCAR_CACHE_DIR": str(tmp_path / "other"), "CC": str(failing)})
     assert failed.returncode == 1
     assert "building _hc_oscillator" in failed.stderr and "failing-cc: error: nothing compiles here" in failed.stderr
+
+
+def _signal_soon(sig: int, after: float = 0.3) -> threading.Timer:
+    timer = threading.Timer(after, os.kill, (os.getpid(), sig))
+    timer.start()
+    return timer
+
+
+def test_a_signal_ends_a_run_only_for_a_handler_that_raises(duffing):
+    """Ctrl-C's default handler ends a long run at once; a handler that only takes note, and an ignored
+    signal, leave the run to finish, step for step the run without the signal (as before the core watched)."""
+    from analysis.engine.integrate import run_segment
+    from analysis.engine.solver import Solver
+
+    w, period = duffing.work(None), duffing.forcing_period(None)
+
+    def run(t_end: float):
+        return run_segment(duffing, w, 0.0, np.zeros(duffing.n_state), t_end, Solver(), period=period)
+
+    timer, started = _signal_soon(signal.SIGINT), time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        run(2e7)  # minutes of integration
+    timer.join()
+    assert time.monotonic() - started < 3.0
+    quiet = run(3e5)
+    noted: list[int] = []
+    for handler in (lambda sig, frame: noted.append(sig), signal.SIG_IGN):
+        previous = signal.signal(signal.SIGINT, handler)
+        try:
+            timer = _signal_soon(signal.SIGINT, 0.05)
+            seg = run(3e5)
+            timer.join()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        assert seg.t == quiet.t and np.array_equal(seg.y, quiet.y) and seg.n_rhs == quiet.n_rhs
+    assert noted == [signal.SIGINT]

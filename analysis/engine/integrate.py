@@ -16,6 +16,7 @@ import functools
 import math
 import numbers
 import os
+import signal
 import threading
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -38,8 +39,13 @@ STATUS = {
     4: "an integrator argument was out of range",
     5: "a state component left the bound of the solver (state_bound): the motion diverges",
     6: "more attempted steps within one forcing period than the solver allows (max_steps_per_period): the motion has stopped being resolvable",
-    7: "stopped by a signal (SIGINT or SIGTERM) whose handler did not raise",
 }
+#: The C core's status of a run a signal ended (``HC_SIGNALLED``).
+SIGNALLED = 7
+#: Python signal handlers that raise, for which a run in the main thread ends at its next step
+#: (:func:`signals_that_end_a_run`): Ctrl-C's default; a client adds its own (the command line's
+#: SIGTERM handler). A run leaves any other handler to run when the call returns, as before.
+RAISING_HANDLERS: set[Any] = {signal.default_int_handler}
 #: The integrator's speed levers (fields of ``hc_run``), all on by default. The benchmark switches
 #: each off in turn (:func:`levers`) to measure what it gains; nothing else should change them.
 LEVERS: dict[str, float] = {"land_on_rejection": 1, "restart_after_cut": 1, "roots_to_resolution": 1}
@@ -198,6 +204,18 @@ class IntegrationError(RuntimeError):
             IntegrationError, t=self.t, state=self.state, status=self.status, partial=self.partial
         )
         return rebuild, (str(self),)
+
+
+class IntegrationInterrupted(KeyboardInterrupt):
+    """A run ended by a signal whose handler (one of :data:`RAISING_HANDLERS`) did not raise.
+
+    An interruption, not a failed integration: no sweep stores it as a failed point.
+
+    Parameters
+    ----------
+    message : str
+        The time and the state reached.
+    """
 
 
 @dataclass
@@ -383,7 +401,9 @@ def run_segment(
     status = lib.hc_integrate(run, ffi.from_buffer("double[]", w), float(t0), buf_y, float(t_end))
     if tangent is not None:
         tangent.trace_integral, tangent.n_history = run.trace_integral, run.n_history
-    segment = _segment(run, y, sample_array, maxabs, log_array)
+    segment = _segment(run, y, sample_array, maxabs, log_array)  # a raising signal handler raises here
+    if status == SIGNALLED:
+        raise IntegrationInterrupted(f"{model.name}: stopped by a signal at t = {run.t:.9g} s")
     if status != 0:
         raise _failure(model, status, run, segment, solver, period)
     return segment
@@ -442,11 +462,28 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.max_steps_per_period = solver.max_steps_per_period or 0
     run.subtract_singular = int(solver.singular)
     run.tangent_tol = solver.tangent_test
-    # Ctrl-C and SIGTERM end a long call at its next step: Python runs its handlers in the main thread only
-    run.stop_on_signal = int(threading.current_thread() is threading.main_thread())
+    run.stop_on_signal = signals_that_end_a_run()
     for name, value in LEVERS.items():
         setattr(run, name, value)
     return run
+
+
+def signals_that_end_a_run() -> int:
+    """The C core's signal watch for a run starting now (``hc_run.stop_on_signal``).
+
+    Bit 0 for SIGINT and bit 1 for SIGTERM, each when the run is in the main thread (the only one
+    Python runs its handlers in) and the signal's handler is one of :data:`RAISING_HANDLERS`: the
+    run then ends at its next step and the handler's exception propagates from the call.
+
+    Returns
+    -------
+    int
+        The bits.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return 0
+    watched = ((1, signal.SIGINT), (2, signal.SIGTERM))
+    return sum(bit for bit, sig in watched if signal.getsignal(sig) in RAISING_HANDLERS)
 
 
 def _step_budget(solver: Solver, period: float, duration: float) -> int:

@@ -516,7 +516,7 @@ static int check_input(const hc_run *run, double t0, double t_end)
     if (run->sample_n > 0 && !(run->sample_dt > 0.0)) return 0;
     if (run->max_n > 0 && !(run->max_dt > 0.0)) return 0;
     if (run->method == HC_RK4 && !(run->h > 0.0)) return 0;
-    if (run->method != HC_RK4 && (!(run->rtol > 0.0) || !(run->atol >= 0.0))) return 0;
+    if (run->method != HC_RK4 && (!(run->rtol > 0.0) || !(run->atol > 0.0))) return 0;
     if (run->max_steps_per_period > 0 && !(run->period > 0.0)) return 0;
     return run->method == HC_RK4 || run->method == HC_DOP853 || run->method == HC_TSIT5;
 }
@@ -1290,7 +1290,7 @@ static void start_state(dop_state *st, hc_run *run, const double *w, unsigned *m
 /* ------------------------------------------------------------- signals ------ */
 
 /* run->stop_on_signal: while the run lasts, a handler of our own stands in for each of SIGINT
- * and SIGTERM whose handler is a function (Python's, which marks the signal pending: the
+ * and SIGTERM it names (bits 0 and 1) whose handler is a function (Python's, which marks the signal pending: the
  * interpreter runs its Python handler once the call returns). Ours notes the signal for the
  * loops and calls the handler it replaced, so the process sees the signal as before, only
  * sooner: the run ends at its next step with HC_SIGNALLED, at the state it reached, instead of
@@ -1329,14 +1329,16 @@ static void watch_signals(const hc_run *run)
     for (int i = 0; i < HC_NWATCHED; ++i) {
         struct sigaction old;
         hc_installed[i] = 0;
-        if (sigaction(hc_watched[i], NULL, &old) != 0) continue;
+        if (!((run->stop_on_signal >> i) & 1) || sigaction(hc_watched[i], NULL, &old) != 0) continue;
         const int is_function = (old.sa_flags & SA_SIGINFO) || (old.sa_handler != SIG_DFL && old.sa_handler != SIG_IGN);
-        if (!is_function) continue;
+        /* ours already (a process forked during a watched run): chaining to it would recurse */
+        const int is_ours = (old.sa_flags & SA_SIGINFO) && old.sa_sigaction == hc_on_signal;
+        if (!is_function || is_ours) continue;
         struct sigaction ours;
         memset(&ours, 0, sizeof ours);
         ours.sa_sigaction = hc_on_signal;
         ours.sa_mask = old.sa_mask;
-        ours.sa_flags = SA_SIGINFO | (old.sa_flags & SA_ONSTACK);
+        ours.sa_flags = (old.sa_flags | SA_SIGINFO) & ~SA_RESETHAND;
         hc_replaced[i] = old;
         hc_installed[i] = sigaction(hc_watched[i], &ours, NULL) == 0;
     }

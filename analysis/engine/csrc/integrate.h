@@ -18,7 +18,7 @@ enum hc_status {
     HC_BAD_INPUT = 4,      /* an argument is out of range (checked again in Python) */
     HC_BEYOND_BOUND = 5,   /* a state component left [-state_bound, state_bound]: the motion diverges */
     HC_STEP_RATE = 6,      /* more than max_steps_per_period attempted steps within one forcing period */
-    HC_SIGNALLED = 7       /* stop_on_signal: SIGINT or SIGTERM reached the process during the run */
+    HC_SIGNALLED = 7       /* stop_on_signal: a watched signal reached the process during the run */
 };
 
 /* What each entry of the step log records (run->step_log, 4 doubles: t, h, what, switch). */
@@ -50,10 +50,10 @@ typedef struct {
                               u = y - Pi(t), the solution less the part its sgn(D)|D|^n drives (1),
                               or y itself (0; the default) */
 
-    int stop_on_signal;    /* 1: while the run lasts, SIGINT and SIGTERM, where the process handles them
-                              (the handler in place is a function, e.g. Python's), also end the run
-                              at its next step with HC_SIGNALLED, the handler having run as well;
-                              0: a signal waits for the run to return (in an FMU always) */
+    int stop_on_signal;    /* bit 0 SIGINT, bit 1 SIGTERM: while the run lasts, that signal, where the
+                              process handles it (the handler in place is a function: Python's), also
+                              ends the run at its next step with HC_SIGNALLED, the handler having run
+                              as well; 0: a signal waits for the run to return (in an FMU always) */
 
     /* --- divergence guards ------------------------------------------------------ */
     double state_bound;    /* |y_i| beyond it is a divergence (0 = no bound) */
