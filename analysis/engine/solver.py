@@ -126,6 +126,8 @@ class Solver:
             raise ValueError(
                 f"tangent_tol={self.tangent_tol!r}: must be in [0, 1) (0: the state's test alone), or None"
             )
+        if self.tangent_tol is not None and self.method == "rk4":
+            raise ValueError(f"tangent_tol={self.tangent_tol!r}: rk4 takes fixed steps and rejects none; leave it None")
         if self.singular not in (True, False):
             raise ValueError(f"singular={self.singular!r}: must be True or False")
         if self.singular and not (self.method in ADAPTIVE and self.events):

@@ -111,7 +111,7 @@ positive_float = _number_type(
     "positive_float",
     lambda v: v > 0,
     "give a positive number",
-    "A finite number > 0 (``--duration``, ``--dt``, timeouts).",
+    "A finite number > 0 (``--duration``, ``--dt``, ``--atol``, timeouts).",
 )
 non_negative_float = _number_type(
     "non_negative_float",

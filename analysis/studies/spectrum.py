@@ -266,8 +266,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         type=fraction_below_one,
         default=None,
         help="reject a step whose error estimate of a tangent vector exceeds this fraction of its norm, in "
-        "[0, 1) (default: the method's, "
-        + ", ".join(f"{tol:g} {method}" for method, tol in DEFAULT_TANGENT_TOL.items())
+        "[0, 1), for dop853 and tsit5 (default: the method's, "
+        + ", ".join(f"{tol:g} {method}" for method, tol in DEFAULT_TANGENT_TOL.items() if method != "rk4")
         + "; 0: the state's error test alone)",
     )
     solver_arguments(p, DEFAULT)

@@ -212,6 +212,7 @@ def test_step_budget_keeps_partial_samples(halfcar):
         ({"rtol": math.nan}, "rtol"),
         ({"atol": -1.0}, "atol"),
         ({"atol": 0.0}, "atol=0.0: must be finite and > 0"),
+        ({"method": "rk4", "tangent_tol": 0.1}, "tangent_tol=0.1: rk4 takes fixed steps and rejects none"),
         ({"method": "euler"}, "method"),
         ({"steps_per_period": 0, "method": "rk4"}, "steps_per_period"),
     ],
