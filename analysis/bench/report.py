@@ -11,7 +11,7 @@ from typing import Any
 import pandas as pd
 
 from ..studies.plotting import new_figure, save
-from .steps import WINDOW, attribution_summary
+from .steps import FLOOR_VARIANTS, WINDOW, attribution_summary
 from .work import LEVER_REPEATS, WORK_A, WORK_B
 
 RATIO_WORKS = (WORK_A, WORK_B)
@@ -414,7 +414,7 @@ def _floor_lines(floor: pd.DataFrame, table: pd.DataFrame) -> list[str]:
             f"| {r.variant} | {r.run_accepted_per_period:.1f} | {r.run_rejected_per_period:.1f} | {r.rhs_evaluations:.3g} |"
         )
     n = floor.set_index("variant")["rhs_evaluations"]
-    smooth, plain, singular = (float(n.iloc[i]) for i in (2, 0, 1))
+    plain, singular, smooth = (float(n[name]) for name, _, _ in FLOOR_VARIANTS)
     lines += [
         "",
         f"- The spring crossings cost {plain / smooth:.2f}x the linear car's evaluations ({singular / smooth:.2f}x with the singular terms).",
@@ -433,6 +433,10 @@ def _floor_lines(floor: pd.DataFrame, table: pd.DataFrame) -> list[str]:
             f"({1e9 * per_evaluation:.0f} ns, the build with frozen exponents: {1e3 * float(row['wall_s_median']):.0f} ms), "
             f"the linear car's evaluations would take {1e3 * per_evaluation * smooth:.0f} ms: about what a "
             "400 s run could cost if its spring crossings cost nothing."
+        )
+    else:
+        lines.append(
+            f"- No (b) run with the singular terms at {setting} in this bench (--quick): no time for the floor."
         )
     return lines
 

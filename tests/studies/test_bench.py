@@ -18,7 +18,8 @@ import pytest
 from analysis.bench import run_bench
 from analysis.bench.ensemble import agreement, ensemble_work, our_ensemble
 from analysis.bench.expressions import JaxPrinter, NumbaPrinter, python_source, symbolic_rhs
-from analysis.bench.report import ratios, throughput_lines
+from analysis.bench.report import _floor_lines, ratios, throughput_lines
+from analysis.bench.steps import FLOOR_VARIANTS
 from analysis.bench.work import reference_state
 from analysis.engine.model import load_model
 from analysis.studies.bifurcation import bifurcation, bifurcation_point
@@ -302,3 +303,24 @@ def test_levers_table_times_round_robin_each_run_under_its_own_levers(monkeypatc
     assert table["lever"].tolist()[:2] == ["all on (default)", "switching surfaces not located (events off)"]
     assert table["rhs_evaluations"].tolist() == [2 * n + i + 1 for i in range(n)]  # each from its last timed run
     assert table["slowdown_vs_default"].iloc[0] == 1.0
+
+
+def test_the_smooth_floor_in_time_is_its_evaluations_at_our_run_s_cost_per_evaluation():
+    floor = pd.DataFrame(
+        {
+            "variant": [v for v, _, _ in FLOOR_VARIANTS],
+            "setting": "rtol=1e-07",
+            "run_accepted_per_period": [65.0, 42.0, 25.0],
+        }
+    ).assign(run_rejected_per_period=[20.0, 12.0, 2.0], rhs_evaluations=[1.5e6, 1.0e6, 0.5e6])
+    ours = {
+        "work": "b: 400 s run",
+        "tool": "ours",
+        "method": "DOP853 (events, singular terms)",
+        "setting": "rtol=1e-07",
+    }
+    table = pd.DataFrame([{**ours, "wall_s_median": 0.1, "rhs_evaluations": 1.0e6}])
+    text = "\n".join(_floor_lines(floor, table))
+    assert "cost 3.00x the linear car's evaluations (2.00x with the singular terms)" in text
+    assert "(100 ns, the build with frozen exponents: 100 ms), the linear car's evaluations would take 50 ms" in text
+    assert "no time for the floor" in "\n".join(_floor_lines(floor, table.assign(setting="rtol=1e-08")))
