@@ -30,6 +30,7 @@ import shutil
 import sys
 import sysconfig
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -484,11 +485,21 @@ def _load_cached(name: str, target: Path, ready: Path, *, quiet: bool = False) -
         return None
 
 
+#: One build at a time swaps the process's stdout and stderr (:func:`_compiler_output`).
+_OUTPUT_LOCK = threading.Lock()
+
+
 @contextlib.contextmanager
 def _compiler_output(path: Path) -> Iterator[Path]:
     """While the compiler runs, the process's stdout and stderr (the descriptors the compiler
     inherits) go to ``path``: its warnings, harmless in generated code (an unused variable) and in
-    the core for a model without switches, are not printed; a failed build's message includes them."""
+    the core for a model without switches, are not printed; a failed build's message includes them.
+    Another thread's output in the meantime goes there too."""
+    with _OUTPUT_LOCK:
+        yield from _redirected(path)
+
+
+def _redirected(path: Path) -> Iterator[Path]:
     sys.stdout.flush()
     sys.stderr.flush()
     saved = [os.dup(1), os.dup(2)]
@@ -527,13 +538,13 @@ def _compile(
         ffi = cffi.FFI()
         ffi.cdef(cdef)
         ffi.set_source(name, main, include_dirs=[str(source_dir)], extra_compile_args=list(flags))
-        log = io.StringIO()
+        log, compiler = io.StringIO(), work / "compiler.log"
         try:
-            with _compiler_output(work / "compiler.log") as compiler, contextlib.redirect_stdout(log):
-                with contextlib.redirect_stderr(log):
-                    built = Path(ffi.compile(tmpdir=str(work), verbose=False))
+            with _compiler_output(compiler), contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+                built = Path(ffi.compile(tmpdir=str(work), verbose=False))
         except Exception as exc:  # cffi raises VerificationError / distutils errors
-            text = f"{type(exc).__name__}: {exc}\n{log.getvalue()}{compiler.read_text(errors='replace')}"
+            said = compiler.read_text(errors="replace") if compiler.exists() else ""
+            text = f"{type(exc).__name__}: {exc}\n{log.getvalue()}{said}"
             (root / (name + ".failed")).write_text(text)
             if shutil.which(compiler_command()) is None:
                 raise CompilerNotFoundError(f"the C compiler disappeared: {INSTALL_HINT}") from exc
