@@ -128,6 +128,17 @@ def without_dac_override() -> None:
             libc.prctl(24, capability, 0, 0, 0)  # PR_CAPBSET_DROP: gone after exec
 
 
+def interruptible_cli(argv: list[str]) -> subprocess.Popen:
+    """``python -m analysis *argv`` in a child that takes Ctrl-C (stderr piped, as text)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "analysis", *argv],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=with_default_ctrl_c,
+    )
+
+
 def with_default_ctrl_c() -> None:
     """In a child about to exec: Ctrl-C's default action, even when pytest itself runs in the
     background of a non-interactive shell (``pytest &``), whose jobs ignore SIGINT, as do the
@@ -228,13 +239,7 @@ def test_a_killed_worker_is_a_clear_error_and_the_same_command_resumes(tmp_path)
 def test_sigterm_and_ctrl_c_keep_the_finished_points(tmp_path, sig, status):
     out = tmp_path / "out"
     argv = [*SLOW_SWEEP, "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "analysis", *argv],
-        env=ENV,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=with_default_ctrl_c,
-    )
+    proc = interruptible_cli(argv)
     wait_for(lambda: stored(out) >= 2, what="two stored points")
     workers = children(proc.pid)
     proc.send_signal(sig)
@@ -260,13 +265,7 @@ def test_sigterm_and_ctrl_c_end_one_long_integration_at_once(tmp_path, sig, stat
     """A study that runs one long C call in the main process (a transient of 3 million periods,
     minutes of integration) stops at the integrator's next step, not when the call returns."""
     argv = ["time-history", "--discard", "3000000", "--duration", "1", "--out", str(tmp_path), "-q"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "analysis", *argv],
-        env=ENV,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=with_default_ctrl_c,
-    )
+    proc = interruptible_cli(argv)
     try:
         # the whole of a short run (imports, integration, table, figure) takes under 2.5 s of CPU
         wait_for(lambda: cpu_seconds(proc.pid) > 5.0, timeout=60, what="the integration to be under way")

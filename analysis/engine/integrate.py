@@ -385,28 +385,33 @@ def run_segment(
     ------
     IntegrationError
         Naming the time and the state, with what was sampled before the failure.
+    KeyboardInterrupt
+        A signal ended the run (:func:`signals_that_end_a_run`; :class:`IntegrationInterrupted`).
     """
     _check_interval(t0, t_end)
     ffi, lib = model.ffi, model.lib
     y = np.array(model.state(y0, "y0"), dtype=np.float64)
-    run = _new_run(ffi, solver, period, t_end - t0, h)
+    run = _new_run(ffi, solver, period, t_end - t0, h, repeat)
     keep: list[Any] = []  # buffers must outlive the call
     sample_array, maxabs = _attach_outputs(model, run, samples, maxgrid, keep)
     if tangent is not None:
         _attach_tangent(ffi, run, tangent, keep)
     log_array = _attach_step_log(ffi, run, step_log, keep)
-    if repeat is not None:
-        run.repeat_max, run.repeat_tol = int(repeat[0]), float(repeat[1])
     buf_y = ffi.from_buffer("double[]", y)
     status = lib.hc_integrate(run, ffi.from_buffer("double[]", w), float(t0), buf_y, float(t_end))
     if tangent is not None:
         tangent.trace_integral, tangent.n_history = run.trace_integral, run.n_history
     segment = _segment(run, y, sample_array, maxabs, log_array)  # a raising signal handler raises here
+    _raise_on_failure(model, status, run, segment, solver, period)
+    return segment
+
+
+def _raise_on_failure(model: Model, status: int, run: Any, segment: Segment, solver: Solver, period: float) -> None:
+    """Raise what a C run that ended with ``status`` means: nothing for 0, an interruption, or a failure."""
     if status == SIGNALLED:
         raise IntegrationInterrupted(f"{model.name}: stopped by a signal at t = {run.t:.9g} s")
     if status != 0:
         raise _failure(model, status, run, segment, solver, period)
-    return segment
 
 
 def _check_interval(t0: float, t_end: float) -> None:
@@ -448,8 +453,10 @@ def _segment(
     )
 
 
-def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float) -> Any:
-    """The C run record with the solver's settings and the step budget of ``duration`` seconds."""
+def _new_run(
+    ffi: Any, solver: Solver, period: float, duration: float, h: float, repeat: tuple[int, float] | None = None
+) -> Any:
+    """The C run record with the solver's settings, the step budget of ``duration`` seconds and ``repeat``."""
     run = ffi.new("hc_run *")
     run.method = METHODS[solver.method]
     run.rtol, run.atol = solver.rtol, solver.atol
@@ -465,6 +472,8 @@ def _new_run(ffi: Any, solver: Solver, period: float, duration: float, h: float)
     run.stop_on_signal = signals_that_end_a_run()
     for name, value in LEVERS.items():
         setattr(run, name, value)
+    if repeat is not None:
+        run.repeat_max, run.repeat_tol = int(repeat[0]), float(repeat[1])
     return run
 
 

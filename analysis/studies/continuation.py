@@ -205,20 +205,8 @@ def continuation_figure(
     colors = {fam: BRANCH_COLORS[i % len(BRANCH_COLORS)] for i, fam in enumerate(families)}
     for ax, coord in zip(axes, coordinates):
         if sweep is not None:
-            ok = sweep[(sweep["status"] == "ok") & (sweep["coordinate"] == coord)]
-            for name, color in (("up", "0.45"), ("down", "0.75")):
-                g = ok[ok["sweep"] == name]
-                ax.plot(g[param], g["max_abs"], ".", ms=2.5, color=color, label=f"sweep {name}", zorder=1)
-        for name in dict.fromkeys(table["branch"]):
-            pts = table[(table["branch"] == name) & (table["bifurcation"] == "")]
-            color = colors[branch_family(name)]
-            stable = pts["stable"].to_numpy(dtype=bool)
-            x, y = pts["value"].to_numpy(), pts[coord].to_numpy()
-            for j in range(len(x) - 1):
-                both = stable[j] and stable[j + 1]
-                ax.plot(
-                    x[j : j + 2], y[j : j + 2], "-" if both else "--", color=color, lw=1.4 if both else 0.9, zorder=2
-                )
+            _draw_sweep(ax, sweep, coord, param)
+        _draw_branches(ax, table, coord, colors)
         for fam in families:
             periods = table.loc[table["branch"].map(branch_family) == fam, ORBIT_PERIOD]
             ax.plot([], [], "-", color=colors[fam], lw=1.4, label=family_label(fam, int(periods.iloc[0])))
@@ -240,6 +228,26 @@ def continuation_figure(
     fig.legend(handles, labels_, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title or "Periodic branches by continuation: stable solid, unstable dashed", fontsize=11)
     return save(fig, stem)
+
+
+def _draw_sweep(ax: Any, sweep: pd.DataFrame, coord: str, param: str) -> None:
+    """The frequency response's up and down sweeps of ``coord``, as grey dots under the branches."""
+    ok = sweep[(sweep["status"] == "ok") & (sweep["coordinate"] == coord)]
+    for name, color in (("up", "0.45"), ("down", "0.75")):
+        g = ok[ok["sweep"] == name]
+        ax.plot(g[param], g["max_abs"], ".", ms=2.5, color=color, label=f"sweep {name}", zorder=1)
+
+
+def _draw_branches(ax: Any, table: pd.DataFrame, coord: str, colors: Mapping[str, Any]) -> None:
+    """Each branch of ``coord``: solid between two stable orbits, dashed otherwise, in its family's colour."""
+    for name in dict.fromkeys(table["branch"]):
+        pts = table[(table["branch"] == name) & (table["bifurcation"] == "")]
+        color = colors[branch_family(name)]
+        stable = pts["stable"].to_numpy(dtype=bool)
+        x, y = pts["value"].to_numpy(), pts[coord].to_numpy()
+        for j in range(len(x) - 1):
+            both = stable[j] and stable[j + 1]
+            ax.plot(x[j : j + 2], y[j : j + 2], "-" if both else "--", color=color, lw=1.4 if both else 0.9, zorder=2)
 
 
 def branch_family(name: str) -> str:
@@ -396,28 +404,39 @@ def continuation_study(
     )
     table = continuation_table(model, branches)
     if not branches:  # a result, not a failure: a chaotic car may reach no periodic orbit
-        sources = f" and at {len(seeds)} end states of a frequency response" if seeds else ""
-        writer.warn(
-            f"no periodic branch found in {param} = [{start:g}, {stop:g}]: branches start from the periodic orbits "
-            f"that integration reaches at the interval's ends{sources}, so a branch no stable orbit leads to is "
-            "not found (the table is empty)"
-        )
+        writer.warn(_no_branch(param, start, stop, len(seeds)))
     protocol = _search_protocol(
         (param, start, stop), seeds, branches, seed_spacing=seed_spacing, max_points=max_points, doubled=period_doubled
     )
     writer.table(stem, table, protocol, columns=continuation_columns(model, param))
-    labelled = None
-    if jumps is not None and overlay is not None:
-        labelled = label_jumps(jumps, table, param=param, unit=model.parameter(param).unit)
-        writer.table(
-            "frequency_response_jumps_labelled", labelled, protocol, columns=labelled_jump_columns(model, param)
-        )
+    labelled = _labelled_jumps(writer, model, table, jumps if overlay is not None else None, param, protocol)
     writer.figure(
         continuation_figure(
             model, table, overlay, writer.out / stem, param=param, coordinates=chosen, title=title, span=(start, stop)
         )
     )
     return writer.result(table=table, labelled=labelled, branches=branches)
+
+
+def _labelled_jumps(
+    writer: Writer, model: Model, table: pd.DataFrame, jumps: pd.DataFrame | None, param: str, protocol: dict[str, Any]
+) -> pd.DataFrame | None:
+    """The sweep's jumps labelled with the nearest bifurcation, written as ``frequency_response_jumps_labelled``."""
+    if jumps is None:
+        return None
+    labelled = label_jumps(jumps, table, param=param, unit=model.parameter(param).unit)
+    writer.table("frequency_response_jumps_labelled", labelled, protocol, columns=labelled_jump_columns(model, param))
+    return labelled
+
+
+def _no_branch(param: str, start: float, stop: float, n_seeds: int) -> str:
+    """The warning of a search that found no branch: where it looked."""
+    sources = f" and at {n_seeds} end states of a frequency response" if n_seeds else ""
+    return (
+        f"no periodic branch found in {param} = [{start:g}, {stop:g}]: branches start from the periodic orbits "
+        f"that integration reaches at the interval's ends{sources}, so a branch no stable orbit leads to is "
+        "not found (the table is empty)"
+    )
 
 
 def _overlay(sweep: pd.DataFrame | None, jumps: pd.DataFrame | None, param: str) -> pd.DataFrame | None:
