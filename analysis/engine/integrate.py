@@ -214,7 +214,7 @@ class IntegrationInterrupted(KeyboardInterrupt):
     Parameters
     ----------
     message : str
-        The time and the state reached.
+        The model and the time the run reached.
     """
 
 
