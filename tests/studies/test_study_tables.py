@@ -707,3 +707,44 @@ def test_a_stored_frequency_response_without_its_sidecar_is_not_used(tmp_path, c
         "is not used (seeds, sweep drawn, jumps labelled): its sidecar cannot be read (FileNotFoundError)"
         in caplog.text
     )
+
+
+def test_the_studies_say_a_coarse_sweep_s_jumps_and_a_short_series(tmp_path, caplog):
+    """The two sampling warnings, from the commands: the quarter car's response is proportional to the road
+    amplitude A, so steps of A = 0.01 ... 0.05 double it at first (jumps by the rule, none real); 3000 samples
+    every 0.05 s span 23.9 periods of the Duffing oscillator's 2 pi s forcing."""
+    response = ["frequency-response", "--model", "quarter_car", "--param", "A", "--start", "0.01", "--stop", "0.05"]
+    assert (
+        cli_main(
+            [
+                *response,
+                "--step",
+                "0.01",
+                "--dwell",
+                "10",
+                "--measure",
+                "3",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path / "a"),
+            ]
+        )
+        == 0
+    )
+    assert "jumps lie at steps where A changes by more than 18 % of itself" in caplog.text
+    series = [
+        "timeseries",
+        "--model",
+        "duffing",
+        "--discard",
+        "5",
+        "--dt",
+        "0.05",
+        "--samples",
+        "3000",
+        "--workers",
+        "1",
+    ]
+    assert cli_main([*series, "--out", str(tmp_path / "b")]) == 0
+    assert "the series spans 23.9 forcing periods (3000 samples every 0.05 s, period 6.283 s)" in caplog.text
