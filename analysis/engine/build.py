@@ -495,26 +495,19 @@ def _compiler_output(path: Path) -> Iterator[Path]:
     inherits) go to ``path``: its warnings, harmless in generated code (an unused variable) and in
     the core for a model without switches, are not printed; a failed build's message includes them.
     Another thread's output in the meantime goes there too."""
-    with _OUTPUT_LOCK:
-        yield from _redirected(path)
-
-
-def _redirected(path: Path) -> Iterator[Path]:
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    try:
-        with path.open("wb") as sink:
+    with _OUTPUT_LOCK, path.open("wb") as sink:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = [os.dup(1), os.dup(2)]
+        try:
             os.dup2(sink.fileno(), 1)
             os.dup2(sink.fileno(), 2)
-            try:
-                yield path
-            finally:
-                os.dup2(saved[0], 1)
-                os.dup2(saved[1], 2)
-    finally:
-        for fd in saved:
-            os.close(fd)
+            yield path
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
 
 
 def _compile(
